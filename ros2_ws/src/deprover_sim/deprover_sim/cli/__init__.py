@@ -1,0 +1,1 @@
+"""The `deprover` command line: one sub-command per study or tool."""

@@ -1,0 +1,35 @@
+"""pytest fixtures shared by the suite."""
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from ros_harness import RosHarness  # noqa: E402
+
+
+@pytest.fixture
+def ros() -> RosHarness:
+    """A private ROS world per test (own Context, executor, domain id; ordered teardown)."""
+    harness = RosHarness()
+    try:
+        yield harness
+    finally:
+        harness.close()
+
+
+@pytest.fixture
+def repo() -> Path:
+    """The repository root."""
+    return REPO
+
+
+@pytest.fixture
+def project_env() -> dict[str, str]:
+    """The environment of the current (sourced) shell, for subprocesses."""
+    return dict(os.environ)
