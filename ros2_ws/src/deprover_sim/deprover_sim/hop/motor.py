@@ -1,0 +1,121 @@
+"""Hinge actuation: the DC gear motor of Table 3, and the torque laws of section 4.2.
+
+Positive torque opens the hinge (increases theta_AB = phi_B - phi_A): it acts as -tau on A and
++tau on B. SI units: N m, rad, rad/s, V, A, ohm.
+
+DC motor (armature inductance neglected: its time constant is far below the hop's):
+    omega_m = N * theta_dot                         motor shaft speed
+    i       = (duty * V_s - k_e * omega_m) / R      armature current
+    tau     = eta * N * k_t * i                     output torque at the hinge
+with k_e = k_t (SI), R = k_t * V_nom / tau_stall and V_nom = k_e * omega_noload, from the
+stall torque, no-load speed and torque constant of the data sheet (Table 3). The reflected rotor
+inertia N^2 J_rotor is added to the hinge by the multibody model (`reflected_inertia_kgm2`).
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from deprover_sim.hop.geometry import check_positive, check_range
+
+TorqueLaw = Callable[[float, float, float], float]
+"""tau = law(t_s, theta_rad, theta_dot_radps) [N m]."""
+
+RPM_TO_RADPS = 2.0 * math.pi / 60.0
+
+
+@dataclass(frozen=True)
+class DCMotor:
+    """Brushed DC gear motor with H-bridge PWM drive."""
+
+    stall_torque_nm: float = 4.86e-3        # at the motor shaft, nominal voltage
+    no_load_speed_rpm: float = 6300.0       # at the motor shaft, nominal voltage
+    torque_constant_nm_per_a: float = 4.46e-3
+    gear_ratio: float = 275.0
+    supply_voltage_v: float | None = None   # None: the nominal voltage k_e * omega_noload
+    gear_efficiency: float = 1.0            # eta in (0, 1]
+    back_emf: bool = True                   # False: torque-only model (no no-load speed limit)
+    rotor_inertia_kgm2: float = 0.0         # J_rotor at the motor shaft
+
+    def __post_init__(self) -> None:
+        check_positive('stall_torque_nm', self.stall_torque_nm, 'N m')
+        check_positive('no_load_speed_rpm', self.no_load_speed_rpm, 'rpm')
+        check_positive('torque_constant_nm_per_a', self.torque_constant_nm_per_a, 'N m/A')
+        check_positive('gear_ratio', self.gear_ratio, '')
+        if self.supply_voltage_v is not None:
+            check_positive('supply_voltage_v', self.supply_voltage_v, 'V')
+        check_range('gear_efficiency', self.gear_efficiency, 0.0, 1.0, hi_open=False)
+        check_range('rotor_inertia_kgm2', self.rotor_inertia_kgm2, 0.0, math.inf, 'kg m^2', lo_open=False)
+
+    @property
+    def nominal_voltage_v(self) -> float:
+        return self.torque_constant_nm_per_a * self.no_load_speed_rpm * RPM_TO_RADPS
+
+    @property
+    def voltage_v(self) -> float:
+        return self.nominal_voltage_v if self.supply_voltage_v is None else self.supply_voltage_v
+
+    @property
+    def resistance_ohm(self) -> float:
+        return self.torque_constant_nm_per_a * self.nominal_voltage_v / self.stall_torque_nm
+
+    @property
+    def reflected_inertia_kgm2(self) -> float:
+        """Rotor inertia seen at the hinge, N^2 J_rotor [kg m^2]."""
+        return self.gear_ratio ** 2 * self.rotor_inertia_kgm2
+
+    @property
+    def output_stall_torque_nm(self) -> float:
+        """Hinge torque at full duty and zero speed [N m]."""
+        return self.gear_efficiency * self.gear_ratio * self.torque_constant_nm_per_a * self.voltage_v / self.resistance_ohm
+
+    @property
+    def output_no_load_speed_radps(self) -> float:
+        """Hinge speed at full duty and zero load [rad/s] (inf for the torque-only model)."""
+        if not self.back_emf:
+            return math.inf
+        return self.voltage_v / (self.torque_constant_nm_per_a * self.gear_ratio)
+
+    def hinge_torque(self, duty: float, hinge_rate_radps: float) -> float:
+        """Output torque for PWM duty in [-1, 1] at the given hinge rate [N m]."""
+        duty = min(1.0, max(-1.0, duty))
+        emf = self.torque_constant_nm_per_a * self.gear_ratio * hinge_rate_radps if self.back_emf else 0.0
+        current = (duty * self.voltage_v - emf) / self.resistance_ohm
+        return self.gear_efficiency * self.gear_ratio * self.torque_constant_nm_per_a * current
+
+
+@dataclass(frozen=True)
+class AngleServo:
+    """The prototype's angle control: duty = clip(kp * (theta_cmd - theta) - kd * theta_dot, -1, 1).
+
+    kp = 2/pi per rad (full duty at a 90 deg error) makes "a large angle command give high
+    torque", as the paper says of its PWM angle control; kd = 0 (the paper names no damping).
+    """
+
+    kp_per_rad: float = 2.0 / math.pi
+    kd_s_per_rad: float = 0.0
+
+    def duty(self, target_rad: float, theta_rad: float, theta_dot_radps: float) -> float:
+        raw = self.kp_per_rad * (target_rad - theta_rad) - self.kd_s_per_rad * theta_dot_radps
+        return min(1.0, max(-1.0, raw))
+
+
+def constant_torque(torque_nm: float) -> TorqueLaw:
+    """Section 4.2 push-off: a constant hinge torque."""
+    return lambda t, theta, theta_dot: torque_nm
+
+
+def pd_to_angle(target_rad: float, kp_nm_per_rad: float, kd_nms_per_rad: float, limit_nm: float) -> TorqueLaw:
+    """Section 4.2 flight law: PD control of theta_AB to the target, saturated at +-limit [N m]."""
+    def law(t: float, theta: float, theta_dot: float) -> float:
+        tau = kp_nm_per_rad * (target_rad - theta) - kd_nms_per_rad * theta_dot
+        return min(limit_nm, max(-limit_nm, tau))
+    return law
+
+
+def servo_motor_law(motor: DCMotor, servo: AngleServo, target_rad: float) -> TorqueLaw:
+    """The prototype: angle servo -> PWM duty -> DC motor torque."""
+    def law(t: float, theta: float, theta_dot: float) -> float:
+        return motor.hinge_torque(servo.duty(target_rad, theta, theta_dot), theta_dot)
+    return law
