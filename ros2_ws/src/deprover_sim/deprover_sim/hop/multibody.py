@@ -25,6 +25,9 @@ State vectors (SI):
     DAE      y = [q(6), qd(6), s(8)]             s: tangential contact spring deflections
     reduced  y = [q_r(4), qd_r(4), s(8)]
 Corner order: A0..A3 then B0..B3 (bottom-left, bottom-right, top-right, top-left).
+
+The lid cannot close past theta_AB = 0 (it rests on B): a one-sided penalty torque
+k_stop (-theta) - c_stop thetad, never pulling, with k_stop = k_g r^2 and c_stop = c_g r^2.
 """
 from __future__ import annotations
 
@@ -82,6 +85,10 @@ class TwoBodyModel:
         self.ja, self.jb = g.inertia_a_kgm2, g.inertia_b_kgm2
         self.sa, self.sb = g.hinge_in_a, g.hinge_in_b
         self.corners = [(0, c) for c in g.corners_a()] + [(1, c) for c in g.corners_b()]
+        # Closed hinge stop (theta_AB >= 0: A cannot pass through B): the same penalty material
+        # as the ground, acting across the lid's width r: k = k_g r^2, c = c_g r^2.
+        self.k_stop = contact.stiffness_n_per_m * g.width_m ** 2
+        self.c_stop = contact.damping_ns_per_m * g.width_m ** 2
         # inverse of the rotation block [[J_A + J_r, -J_r], [-J_r, J_B + J_r]]
         det = self.ja * self.jb + self.jr * (self.ja + self.jb)
         self.wa, self.wab, self.wb = (self.jb + self.jr) / det, self.jr / det, (self.ja + self.jr) / det
@@ -93,8 +100,14 @@ class TwoBodyModel:
         """Generalised forces F(6), ds/dt(8), hinge torque, per-corner (F_x, F_z) [N, N m]."""
         xa, za, pa, xb, zb, pb = q
         vxa, vza, wa, vxb, vzb, wb = v
-        tau = torque_law(t, pb - pa, wb - wa)
-        f = [0.0, -self.ma * self.g, -tau, 0.0, -self.mb * self.g, tau]
+        theta, thd = pb - pa, wb - wa
+        tau = torque_law(t, theta, thd)
+        tin = tau
+        if theta < 0.0:   # closed stop: the lid rests on the main body (one-sided penalty)
+            stop = -self.k_stop * theta - self.c_stop * thd
+            if stop > 0.0:
+                tin += stop
+        f = [0.0, -self.ma * self.g, -tin, 0.0, -self.mb * self.g, tin]
         ds = [0.0] * N_CORNERS
         forces = [(0.0, 0.0)] * N_CORNERS
         ca, sa_, cb, sb_ = math.cos(pa), math.sin(pa), math.cos(pb), math.sin(pb)

@@ -4,7 +4,8 @@ Phases and the events that end them:
   PUSH     torque law `push_law` (constant T, or the prototype's servo) until lift-off: the
            instant no corner touches the ground any more. If the hinge reaches its end of travel
            (theta_AB = pi) first, the hinge is held there by the flight law; if the rover has
-           still not left the ground `push_hold_s` later, there is no hop.
+           still not left the ground `push_hold_s` later, or it stays at rest for 1 s (the
+           torque cannot even lift the lid against its weight), there is no hop.
   FLIGHT   `flight_law` (PD to 180 deg, saturated at the hop torque) until the first touchdown.
            Once the hinge has settled (|thetad| < 1e-5 rad/s for 0.2 s: a relative equilibrium in
            which the PD torque balances the centrifugal load of the spin), the rover is a rigid
@@ -40,6 +41,7 @@ SETTLED_FOR_S = 0.2           # ... for this long (a relative equilibrium: spin 
 # cannot move it) and the spin by ~1e-6 relative; see test_flight_closed_form_matches_numeric.
 REST_SPEED_MPS = 1e-6         # at rest: centre-of-mass speed below this ...
 REST_SPIN_RADPS = 1e-5        # ... and body rates below this
+STALL_S = 1.0                 # push phase at rest this long: the torque cannot move the rover
 
 
 @dataclass(frozen=True)
@@ -235,9 +237,15 @@ class HopSimulation:
             if (t - self.contact_start > 0.2 and math.hypot(vx, vz) < REST_SPEED_MPS
                     and abs(yf[8]) < REST_SPIN_RADPS and abs(yf[11]) < REST_SPIN_RADPS):
                 return 'rest'
-        elif self.phase == 'push' and self.law is not self.cfg.push_law:
-            if t - self.endstop_time > self.cfg.push_hold_s:
+        elif self.phase == 'push':
+            if self.law is not self.cfg.push_law and t - self.endstop_time > self.cfg.push_hold_s:
                 return 'no-liftoff'
+            _, _, vx, vz = self.model.com(yf)
+            if math.hypot(vx, vz) < REST_SPEED_MPS and abs(yf[8]) < REST_SPIN_RADPS and abs(yf[11]) < REST_SPIN_RADPS:
+                if t - self.still_since > STALL_S:
+                    return 'stalled'
+            else:
+                self.still_since = t
         return None
 
     def _record(self, t: float, yf: np.ndarray) -> None:
@@ -267,6 +275,7 @@ class HopSimulation:
         for i, z in enumerate(self.model.corner_heights(self._full(y))):
             self.modes.mode[i] = STICK if z < 0 else FREE
         self.endstop_time = math.inf
+        self.still_since = 0.0
         t, y, reason = self._run(0.0, y, cfg.max_push_s)
         if reason != 'liftoff':
             return self._result(HopResult(hopped=False))
