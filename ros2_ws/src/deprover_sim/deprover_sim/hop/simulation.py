@@ -62,6 +62,7 @@ class HopConfig:
     to_rest: bool = True
     max_bounces: int = 20
     max_contact_s: float = 60.0
+    max_time_s: float = math.inf          # end of the simulated window (drop tower: 2.5 s)
     record: bool = False
     formulation: Literal['dae', 'reduced'] = 'dae'
 
@@ -92,13 +93,16 @@ class History:
 class HopResult:
     """Outcome of one hop. x-quantities are positive toward the hinge side."""
 
-    hopped: bool
+    hopped: bool                          # left the ground with the centre of mass rising
+    lifted_off: bool = False              # left the ground at all (also a tumble off an edge)
     liftoff_time_s: float = math.nan
     vx_mps: float = math.nan
     vz_mps: float = math.nan
     speed_mps: float = 0.0
     hop_angle_deg: float = math.nan
     spin_radps: float = math.nan          # body B angular rate at lift-off
+    liftoff_x_m: float = math.nan         # centre of mass at lift-off (x toward the hinge side)
+    liftoff_z_m: float = math.nan
     hinge_at_liftoff_deg: float = math.nan
     flight_time_s: float = math.nan
     distance_m: float = math.nan
@@ -276,7 +280,7 @@ class HopSimulation:
             self.modes.mode[i] = STICK if z < 0 else FREE
         self.endstop_time = math.inf
         self.still_since = 0.0
-        t, y, reason = self._run(0.0, y, cfg.max_push_s)
+        t, y, reason = self._run(0.0, y, min(cfg.max_push_s, cfg.max_time_s))
         if reason != 'liftoff':
             return self._result(HopResult(hopped=False))
         yf = self._full(y)
@@ -284,13 +288,20 @@ class HopSimulation:
         out = HopResult(hopped=True, liftoff_time_s=t, vx_mps=self.side * vx, vz_mps=vz,
                         speed_mps=math.hypot(vx, vz),
                         hop_angle_deg=math.degrees(math.atan2(self.side * vx, vz)),
-                        spin_radps=self.side * float(yf[11]),
+                        spin_radps=self.side * float(yf[11]), liftoff_x_m=self.side * x0, liftoff_z_m=z0,
                         hinge_at_liftoff_deg=math.degrees(yf[5] - yf[2]))
+        if vz <= 0.0:
+            # the last corner left while the centre of mass was moving down: the rover tumbled
+            # off an edge rather than hopped
+            out.hopped = False
+        out.lifted_off = True
         t_lift = t
         self.law = cfg.flight_law
         first = True
         while True:
-            t, y = self._fly(t, y)
+            t, y, touched = self._fly(t, y)
+            if not touched:
+                break
             if first:
                 xf, _, _, _ = self.model.com(self._full(y))
                 out.touchdown_time_s = t
@@ -303,7 +314,7 @@ class HopSimulation:
                 break
             self.phase = 'contact'
             self.contact_start = t
-            t, y, reason = self._run(t, y, t + cfg.max_contact_s)
+            t, y, reason = self._run(t, y, min(t + cfg.max_contact_s, cfg.max_time_s))
             if reason != 'liftoff':
                 if reason == 'rest':
                     out.rest_time_s = t
@@ -311,20 +322,25 @@ class HopSimulation:
                 break
         return self._result(out)
 
-    def _fly(self, t: float, y: np.ndarray) -> tuple[float, np.ndarray]:
-        """From lift-off to the next touchdown: numerically, then in closed form once settled."""
+    def _fly(self, t: float, y: np.ndarray) -> tuple[float, np.ndarray, bool]:
+        """From lift-off to the next touchdown (True) or the end of the window (False):
+        numerically, then in closed form once the hinge has settled."""
         self.phase = 'flight'
         self.settle_since = math.inf
         for i in range(N_CORNERS):
             self.modes.mode[i] = FREE
         y[self._s_slice()] = 0.0
-        t, y, reason = self._run(t, y, t + 1e6)
+        t, y, reason = self._run(t, y, min(t + 1e6, self.cfg.max_time_s))
         if reason == 'settled':
-            t, yf = rigid_flight(self.model, t, self._full(y))
-            y = self._own(yf)
+            t_td, yf = rigid_flight(self.model, t, self._full(y))
+            if t_td > self.cfg.max_time_s:
+                return t, y, False
+            t, y = t_td, self._own(yf)
             if self.hist is not None:
                 self._record(t, yf)
-        return t, y
+            return t, y, True
+        return t, y, reason == 'touchdown'
+
 
     def _result(self, out: HopResult) -> HopResult:
         out.rhs_evals = self.stats.rhs_evals
@@ -422,7 +438,7 @@ def flight_law_for(geometry: RoverGeometry, torque_limit_nm: float, target_rad: 
 
 def nominal_config(geometry: RoverGeometry, torque_nm: float, **kwargs) -> HopConfig:
     """Section 4.2: constant torque until lift-off, then PD to 180 deg."""
-    check_range('torque', torque_nm, 0.0, 100.0, 'N m')
+    check_range('torque', torque_nm, 0.0, 100.0, 'N m', lo_open=False)
     return HopConfig(geometry=geometry, push_law=constant_torque(torque_nm),
                      flight_law=flight_law_for(geometry, torque_nm), **kwargs)
 
