@@ -116,9 +116,9 @@ def test_dae_and_reduced_formulations_agree_on_the_nominal_hop(nominal):
     assert abs(red.hop_angle_deg - dae.hop_angle_deg) < 0.5
 
 
-@pytest.mark.parametrize('rtol', [5e-9, 2e-8])
+@pytest.mark.parametrize('rtol', [5e-7, 2.5e-7])
 def test_changing_the_tolerance_changes_the_hop_by_less_than_one_percent(nominal, rtol):
-    ref = nominal['dae']  # rtol 1e-8
+    ref = nominal['dae']  # default rtol 1e-6; halved and quartered here
     r = simulate_hop(nominal_config(uniform_rover(), 1e-3, to_rest=False, rtol=rtol))
     assert r.speed_mps == pytest.approx(ref.speed_mps, rel=0.01)
     assert r.hop_angle_deg == pytest.approx(ref.hop_angle_deg, rel=0.01)
@@ -257,3 +257,37 @@ def test_hop_command_prints_the_json_keys(tmp_path):
         assert isinstance(data[key], float)
     assert data['speed_mps'] == pytest.approx(math.hypot(data['vx_mps'], data['vz_mps']), rel=1e-12)
     assert png.stat().st_size > 10_000
+
+
+def test_sweep_ratio_h_command_writes_table_and_plot(tmp_path):
+    import json
+    png = tmp_path / 'ratio.png'
+    out = _cli('sweep', 'ratio-h', '--points', '3', '--json', '--plot', str(png))
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    ratios = [p['ratio_h'] for p in data['points']]
+    assert ratios == pytest.approx([0.1, 0.5, 0.9])
+    speeds = [p['speed_mps'] for p in data['points']]
+    assert speeds[0] < speeds[1] < speeds[2], 'a larger deployment ratio hops faster (Fig. 15)'
+    assert png.stat().st_size > 10_000
+
+
+def test_experiment_command_reports_measured_simulated_and_ratio():
+    import json
+    out = _cli('experiment', '2', '--json')
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    (e,) = data['experiments']
+    assert e['measured'] == {'hop_angle_deg': 17.6, 'vhx_mps': 41.6e-3, 'vhz_mps': 131e-3}
+    for model in e['models'].values():
+        sim, ratio = model['simulated'], model['ratio_sim_over_experiment']
+        assert ratio['vhz_mps'] == pytest.approx(sim['vhz_mps'] / 131e-3, rel=1e-9)
+    assert set(e['models']) == {'dc', 'dc-lossy', 'torque'}
+
+
+def test_bench_json_reports_the_hop_figures():
+    import json
+    out = _cli('bench', '--only', 'hop', '--repeat', '1', '--json')
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert data['hop_wall_s'] > 0 and data['torque_sweep_wall_s'] > 0 and data['hop_rhs_evals'] > 100

@@ -9,6 +9,7 @@ may change the discrete state (and so the right-hand side) or stop the integrati
 from __future__ import annotations
 
 from collections.abc import Callable
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -26,6 +27,8 @@ _A = ((),
       (35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84))
 _B5 = (35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0)
 _E = (71 / 57600, 0.0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40)  # b5 - b4
+_A_ROWS = [np.array(row) for row in _A]
+_E_ROW = np.array(_E)
 
 Rhs = Callable[[float, np.ndarray], np.ndarray]
 Guards = Callable[[float, np.ndarray], np.ndarray]
@@ -76,6 +79,8 @@ def integrate(rhs: Rhs, t0: float, y0: np.ndarray, t_end: float, tol: Tolerances
     t, y = float(t0), np.array(y0, dtype=float)
     h = h0 if h0 is not None else min(tol.h_max_s, 1e-4)
     k1 = rhs(t, y)
+    n = y.size
+    ks = np.empty((7, n))
     stats.rhs_evals += 1
     g0 = guards(t, y) if guards is not None else None
     retries = 0
@@ -83,21 +88,16 @@ def integrate(rhs: Rhs, t0: float, y0: np.ndarray, t_end: float, tol: Tolerances
         h = min(h, t_end - t, tol.h_max_s)
         if h < tol.h_min_s:
             raise SimulationError(f'step size collapsed to {h:.3g} s at t = {t:.6g} s')
-        ks = [k1]
+        ks[0] = k1
         for i in range(1, 7):
-            yi = y.copy()
-            for a, k in zip(_A[i], ks):
-                if a:
-                    yi += (h * a) * k
-            ks.append(rhs(t + _C[i] * h, yi))
+            yi = y + h * (_A_ROWS[i] @ ks[:i])
+            ks[i] = rhs(t + _C[i] * h, yi)
         stats.rhs_evals += 6
         y_new = yi  # stage 7 is evaluated at the 5th-order solution (FSAL)
-        err = np.zeros_like(y)
-        for e, k in zip(_E, ks):
-            if e:
-                err += (h * e) * k
+        err = h * (_E_ROW @ ks)
         scale = tol.atol + tol.rtol * np.maximum(np.abs(y), np.abs(y_new))
-        en = float(np.sqrt(np.mean((err / scale) ** 2)))
+        r = err / scale
+        en = math.sqrt(float(r @ r) / n)
         if not np.isfinite(en):
             raise SimulationError(f'non-finite state at t = {t:.6g} s (step {h:.3g} s)')
         if en > 1.0:
@@ -120,7 +120,7 @@ def integrate(rhs: Rhs, t0: float, y0: np.ndarray, t_end: float, tol: Tolerances
         stats.steps += 1
         t += h
         y = y_new
-        k1 = ks[6]
+        k1 = ks[6].copy()
         if on_step is not None:
             stop = on_step(t, y)  # may reset state components whose derivative is 0
             if stop is not None:

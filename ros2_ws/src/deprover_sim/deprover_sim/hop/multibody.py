@@ -185,8 +185,44 @@ class TwoBodyModel:
         yl = y.tolist()
         q, v, s = yl[0:6], yl[6:12], yl[12:20]
         f, ds, _, _ = self.applied_forces(t, q, v, s, modes, torque_law)
-        acc, _ = self.dae_accelerations(q, v, f, augmented)
-        return np.array(v + acc + ds)
+        if augmented:
+            acc, _ = self.dae_accelerations(q, v, f, True)
+            return np.array(v + acc + ds)
+        return np.array(v + self._fast_accelerations(q, v, f) + ds)
+
+    def _fast_accelerations(self, q: list[float], v: list[float], f: list[float]) -> list[float]:
+        """`dae_accelerations` written out by hand (the hot loop: same algebra, no lists)."""
+        ca, sa = math.cos(q[2]), math.sin(q[2])
+        cb, sb = math.cos(q[5]), math.sin(q[5])
+        sax, saz = self.sa
+        sbx, sbz = self.sb
+        uax, uaz = ca * sax - sa * saz, sa * sax + ca * saz
+        ubx, ubz = cb * sbx - sb * sbz, sb * sbx + cb * sbz
+        wa, wb = v[2], v[5]
+        c0 = q[0] + uax - q[3] - ubx
+        c1 = q[1] + uaz - q[4] - ubz
+        cd0 = v[0] - wa * uaz - v[3] + wb * ubz
+        cd1 = v[1] + wa * uax - v[4] - wb * ubx
+        al2, be2 = 2.0 * self.alpha, self.beta * self.beta
+        g0 = wa * wa * uax - wb * wb * ubx - al2 * cd0 - be2 * c0
+        g1 = wa * wa * uaz - wb * wb * ubz - al2 * cd1 - be2 * c1
+        ima, imb = 1.0 / self.ma, 1.0 / self.mb
+        w_a, w_ab, w_b = self.wa, self.wab, self.wb
+        # rows of Phi: r0 = (1, 0, -uaz, -1, 0, ubz), r1 = (0, 1, uax, 0, -1, -ubx)
+        # M^-1 r0 and M^-1 r1 (rotation block couples entries 2 and 5)
+        m0_2, m0_5 = -w_a * uaz + w_ab * ubz, -w_ab * uaz + w_b * ubz
+        m1_2, m1_5 = w_a * uax - w_ab * ubx, w_ab * uax - w_b * ubx
+        a11 = ima + imb - uaz * m0_2 + ubz * m0_5
+        a12 = -uaz * m1_2 + ubz * m1_5
+        a22 = ima + imb + uax * m1_2 - ubx * m1_5
+        wf2, wf5 = w_a * f[2] + w_ab * f[5], w_ab * f[2] + w_b * f[5]
+        b1 = f[0] * ima - uaz * wf2 - f[3] * imb + ubz * wf5 - g0
+        b2 = f[1] * ima + uax * wf2 - f[4] * imb - ubx * wf5 - g1
+        det = a11 * a22 - a12 * a12
+        l1 = (a22 * b1 - a12 * b2) / det
+        l2 = (a11 * b2 - a12 * b1) / det
+        return [(f[0] - l1) * ima, (f[1] - l2) * ima, wf2 - m0_2 * l1 - m1_2 * l2,
+                (f[3] + l1) * imb, (f[4] + l2) * imb, wf5 - m0_5 * l1 - m1_5 * l2]
 
     # ------------------------------------------------------------------------ reduced form
     def full_from_reduced(self, yr: np.ndarray) -> np.ndarray:

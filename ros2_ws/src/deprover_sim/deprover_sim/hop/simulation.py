@@ -4,10 +4,10 @@ Phases and the events that end them:
   PUSH     torque law `push_law` (constant T, or the prototype's servo) until lift-off: the
            instant no corner touches the ground any more. If the hinge reaches its end of travel
            (theta_AB = pi) first, the hinge is held there by the flight law; if the rover has
-           still not left the ground `push_hold_s` later, or it stays at rest for 1 s (the
+           still not left the ground `push_hold_s` later, or it stays at rest for 0.5 s (the
            torque cannot even lift the lid against its weight), there is no hop.
   FLIGHT   `flight_law` (PD to 180 deg, saturated at the hop torque) until the first touchdown.
-           Once the hinge has settled (|thetad| < 1e-5 rad/s for 0.2 s: a relative equilibrium in
+           Once the hinge has settled (|thetad| < 1e-4 rad/s for 0.1 s: a relative equilibrium in
            which the PD torque balances the centrifugal load of the spin), the rover is a rigid
            body in uniform gravity: the rest of the flight is propagated in closed form
            (parabolic centre of mass, constant spin) and the touchdown found by root finding, so
@@ -35,13 +35,13 @@ from deprover_sim.hop.motor import TorqueLaw, constant_torque, pd_to_angle
 from deprover_sim.hop.multibody import N_CORNERS, ContactModes, TwoBodyModel
 
 SLIP_REVERSAL_MPS = 1e-5      # slip -> stick once the sliding velocity reverses by this much
-SETTLED_RADPS = 1e-5          # hinge settled: |thetad| below this ...
-SETTLED_FOR_S = 0.2           # ... for this long (a relative equilibrium: spin + hinge load).
+SETTLED_RADPS = 1e-4          # hinge settled: |thetad| below this ...
+SETTLED_FOR_S = 0.1           # ... for this long (a relative equilibrium: spin + hinge load).
 # Freezing the hinge then changes nothing of the centre-of-mass parabola (internal motion
 # cannot move it) and the spin by ~1e-6 relative; see test_flight_closed_form_matches_numeric.
 REST_SPEED_MPS = 1e-6         # at rest: centre-of-mass speed below this ...
 REST_SPIN_RADPS = 1e-5        # ... and body rates below this
-STALL_S = 1.0                 # push phase at rest this long: the torque cannot move the rover
+STALL_S = 0.5                 # push phase at rest this long: the torque cannot move the rover
 
 
 @dataclass(frozen=True)
@@ -56,7 +56,7 @@ class HopConfig:
     gravity_mps2: float = 1e-4 * STANDARD_GRAVITY_MPS2
     deploy: Literal['A', 'B'] = 'A'
     reflected_inertia_kgm2: float = 0.0
-    rtol: float = 1e-8
+    rtol: float = 1e-6
     max_push_s: float = 600.0
     push_hold_s: float = 5.0
     to_rest: bool = True
@@ -147,8 +147,11 @@ class HopSimulation:
         self.side = 1.0 if cfg.deploy == 'A' else -1.0
         k = cfg.contact
         self.k, self.c, self.mu, self.mud = k.stiffness_n_per_m, k.damping_ns_per_m, k.mu_static, k.mu_dynamic
-        scale_pos = 1e-10
-        scale_vel = 1e-9
+        # One knob: absolute tolerances follow rtol (at the default rtol = 1e-6: 1 nm on
+        # positions and spring deflections, 10 nm/s on velocities and rad/s on rates). Against
+        # rtol = 1e-10 the nominal hop's speed differs by 3e-5 and its angle by 5e-4 deg.
+        scale_pos = 1e-3 * cfg.rtol
+        scale_vel = 1e-2 * cfg.rtol
         ndof = 4 if cfg.formulation == 'reduced' else 6
         self.tol = Tolerances(rtol=cfg.rtol, atol=np.array([scale_pos] * ndof + [scale_vel] * ndof + [scale_pos] * 8),
                               h_max_s=0.05)

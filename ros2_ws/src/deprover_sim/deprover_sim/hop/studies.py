@@ -71,7 +71,7 @@ def point_row(key: str, value: float, r: HopResult) -> dict:
 
 
 def torque_sweep(base: RoverParams, torques: Sequence[float], body_radius_m: float = 50.0,
-                 workers: int | None = None) -> dict:
+                 workers: int | None = None, refine_min: bool = True) -> dict:
     """Hop speed and angle against constant torque (Fig. 11-12)."""
     pts = [RoverParams(**{**base.__dict__, 'torque_nm': float(t)}) for t in torques]
     results = _map(_first_touchdown, pts, workers)
@@ -80,7 +80,7 @@ def torque_sweep(base: RoverParams, torques: Sequence[float], body_radius_m: flo
     g = base.gravity_g * STANDARD_GRAVITY_MPS2
     v_esc = escape_velocity(g, body_radius_m)
     hops = [(p.torque_nm, r) for p, r in zip(pts, results) if r.hopped]
-    min_torque = _min_hop_torque(base, pts, results)
+    min_torque = _min_hop_torque(base, pts, results, workers, rounds=3 if refine_min else 0)
     escape_torque, escape_note = _escape_torque(hops, v_esc)
     settle = _angle_settles_above(hops)
     return {
@@ -95,8 +95,10 @@ def torque_sweep(base: RoverParams, torques: Sequence[float], body_radius_m: flo
     }
 
 
-def _min_hop_torque(base: RoverParams, pts: list[RoverParams], results: list[HopResult]) -> float | None:
-    """Bisect (in log torque) between the largest no-hop and the smallest hop point."""
+def _min_hop_torque(base: RoverParams, pts: list[RoverParams], results: list[HopResult],
+                    workers: int | None = None, rounds: int = 3) -> float | None:
+    """Narrow (in log torque) the bracket between the largest no-hop and the smallest hop point:
+    each round runs one interior point per core in parallel (2 cores, 3 rounds: 27x narrower)."""
     ok = [r.hopped for r in results]
     if not any(ok):
         return None
@@ -104,13 +106,18 @@ def _min_hop_torque(base: RoverParams, pts: list[RoverParams], results: list[Hop
     if i == 0:
         return pts[0].torque_nm
     lo, hi = math.log(pts[i - 1].torque_nm), math.log(pts[i].torque_nm)
-    for _ in range(5):
-        mid = 0.5 * (lo + hi)
-        r = _first_touchdown(RoverParams(**{**base.__dict__, 'torque_nm': math.exp(mid)}))
-        if r.hopped:
-            hi = mid
-        else:
-            lo = mid
+    n = max(1, workers or os.cpu_count() or 1)
+    for _ in range(rounds):
+        xs = [lo + (hi - lo) * (k + 1) / (n + 1) for k in range(n)]
+        hops = [r.hopped for r in _map(_first_touchdown, [RoverParams(**{**base.__dict__, 'torque_nm': math.exp(x)})
+                                                          for x in xs], workers)]
+        new_lo, new_hi = lo, hi
+        for x, hopped in zip(xs, hops):
+            if hopped:
+                new_hi = min(new_hi, x)
+            else:
+                new_lo = max(new_lo, x)
+        lo, hi = new_lo, new_hi
     return math.exp(hi)
 
 

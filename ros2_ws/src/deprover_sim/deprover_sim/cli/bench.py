@@ -1,0 +1,83 @@
+"""`deprover bench`: wall-clock figures of the expensive parts (printed, never asserted in tests).
+
+Each section is a function returning a dict of figures; `--json` prints them merged into one
+object. Times are the best of a few repetitions (the least disturbed by the other core's load).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+
+def _best_of(fn: Callable[[], object], repeat: int) -> tuple[float, object]:
+    best, out = float('inf'), None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+def bench_hop(repeat: int) -> dict:
+    from deprover_sim.hop.geometry import uniform_rover
+    from deprover_sim.hop.simulation import nominal_config, simulate_hop
+    from deprover_sim.hop.studies import RoverParams, torque_sweep
+    geo = uniform_rover()
+    hop_s, r = _best_of(lambda: simulate_hop(nominal_config(geo, 1e-3, to_rest=False)), repeat)
+    rest_s, r_rest = _best_of(lambda: simulate_hop(nominal_config(geo, 1e-3, to_rest=True)), max(1, repeat // 2))
+    torques = np.logspace(-6, -1, 11)
+    sweep1_s, _ = _best_of(lambda: torque_sweep(RoverParams(), torques, workers=1, refine_min=False), 1)
+    sweep_s, _ = _best_of(lambda: torque_sweep(RoverParams(), torques, workers=os.cpu_count(), refine_min=False),
+                          max(1, repeat // 2))
+    refined_s, _ = _best_of(lambda: torque_sweep(RoverParams(), torques, workers=os.cpu_count()), 1)
+    return {
+        'hop_wall_s': hop_s, 'hop_rhs_evals': r.rhs_evals, 'hop_steps': r.steps,
+        'hop_us_per_rhs_eval': 1e6 * hop_s / r.rhs_evals,
+        'hop_to_rest_wall_s': rest_s, 'hop_to_rest_rhs_evals': r_rest.rhs_evals, 'hop_to_rest_bounces': r_rest.bounces,
+        'torque_sweep_points': len(torques), 'torque_sweep_wall_s': sweep_s,
+        'torque_sweep_one_core_wall_s': sweep1_s, 'torque_sweep_parallel_speedup': sweep1_s / sweep_s,
+        'torque_sweep_with_min_torque_refinement_wall_s': refined_s,
+        'cores': os.cpu_count(),
+    }
+
+
+SECTIONS: dict[str, Callable[[int], dict]] = {'hop': bench_hop}
+
+LABELS = {
+    'hop_wall_s': 'nominal hop, start to first touchdown [s]',
+    'hop_rhs_evals': '  right-hand-side evaluations',
+    'hop_us_per_rhs_eval': '  wall per evaluation, integrator included [us]',
+    'hop_to_rest_wall_s': 'nominal hop to rest, bounces included [s]',
+    'torque_sweep_wall_s': '11-point torque sweep, all cores [s]',
+    'torque_sweep_one_core_wall_s': '11-point torque sweep, one core [s]',
+    'torque_sweep_parallel_speedup': '  parallel speed-up (ratio)',
+    'torque_sweep_with_min_torque_refinement_wall_s': '  plus 3 parallel rounds narrowing the min torque [s]',
+}
+
+
+def register(sub) -> None:
+    p = sub.add_parser('bench', help='benchmarks: wall times and ratios')
+    p.add_argument('--only', choices=sorted(SECTIONS), action='append', help='run only these sections')
+    p.add_argument('--repeat', type=int, default=5, help='repetitions per timing (best is reported)')
+    p.add_argument('--json', action='store_true', help='print one JSON object')
+    p.set_defaults(func=cmd_bench)
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    out: dict = {}
+    for name in args.only or list(SECTIONS):
+        if not args.json:
+            print(f'[bench] {name} ...', flush=True)
+        out.update(SECTIONS[name](max(1, args.repeat)))
+    if args.json:
+        print(json.dumps(out, indent=2))
+    else:
+        for k, v in out.items():
+            label = LABELS.get(k, k)
+            print(f'  {label:<52} {v:.4g}' if isinstance(v, float) else f'  {label:<52} {v}')
+    return 0
