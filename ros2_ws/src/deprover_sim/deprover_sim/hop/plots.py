@@ -71,8 +71,12 @@ def plot_shape_sweep(study: dict, key: str, xlabel: str, path: str, figs: str) -
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
     a1.plot(xs, [p['speed_mps'] * 1e3 for p in pts], 'o-')
     a1.set_ylabel('hop speed [mm/s]')
-    a2.plot(xs, [(p['distance_m'] or math.nan) for p in pts], 's-')
+    a2.plot(xs, [(p['distance_m'] if p['distance_m'] is not None else math.nan) for p in pts], 's-',
+            label='lift-off to first touchdown (simulated)')
+    a2.plot(xs, [(p['ballistic_range_m'] if p['ballistic_range_m'] is not None else math.nan) for p in pts], '^--',
+            label='ballistic range v_x 2 v_z / g')
     a2.set_ylabel('hop distance [m]')
+    a2.legend(fontsize=7)
     a2.set_xlabel(xlabel)
     a1.set_title(f'Hop velocity and distance against {xlabel} ({figs})')
     for a in (a1, a2):

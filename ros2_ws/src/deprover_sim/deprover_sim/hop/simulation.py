@@ -106,6 +106,8 @@ class HopResult:
     hinge_at_liftoff_deg: float = math.nan
     flight_time_s: float = math.nan
     distance_m: float = math.nan
+    ballistic_flight_time_s: float = math.nan   # 2 v_z / g: back to the lift-off height
+    ballistic_range_m: float = math.nan         # v_x * 2 v_z / g
     touchdown_time_s: float = math.nan
     bounces: int = 0
     rest_time_s: float = math.nan
@@ -293,6 +295,8 @@ class HopSimulation:
                         hop_angle_deg=math.degrees(math.atan2(self.side * vx, vz)),
                         spin_radps=self.side * float(yf[11]), liftoff_x_m=self.side * x0, liftoff_z_m=z0,
                         hinge_at_liftoff_deg=math.degrees(yf[5] - yf[2]))
+        out.ballistic_flight_time_s = 2.0 * vz / self.model.g
+        out.ballistic_range_m = out.vx_mps * out.ballistic_flight_time_s
         if vz <= 0.0:
             # the last corner left while the centre of mass was moving down: the rover tumbled
             # off an edge rather than hopped

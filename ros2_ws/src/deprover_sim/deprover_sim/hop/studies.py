@@ -207,7 +207,7 @@ def experiment_config(exp: Experiment, motor: DCMotor, servo: AngleServo = Angle
     return HopConfig(geometry=prototype_rover(), push_law=law, flight_law=law,
                      hinge_target_rad=math.radians(exp.angle_deg),
                      gravity_mps2=DROP_GRAVITY_G * STANDARD_GRAVITY_MPS2, deploy=exp.deploy,
-                     reflected_inertia_kgm2=motor.reflected_inertia_kgm2, to_rest=False,
+                     reflected_inertia_kgm2=motor.reflected_inertia_kgm2, to_rest=True,
                      max_time_s=DROP_DURATION_S, record=record)
 
 
@@ -224,15 +224,17 @@ def travel_distance(result: HopResult, gravity_mps2: float, t_end: float = DROP_
     t = np.array(h.t)
     x, z = np.array(h.com_x), np.array(h.com_z)
     x0, z0 = x[0], z[0]
-    if result.hopped:
-        pre = t <= result.liftoff_time_s
-        tt = np.linspace(result.liftoff_time_s, t_end, n)
+    if result.lifted_off:
+        # the free flight is exact and analytic: fill it in densely; keep the history elsewhere
+        t_land = min(t_end, result.touchdown_time_s) if math.isfinite(result.touchdown_time_s) else t_end
+        pre, post = t <= result.liftoff_time_s, t >= t_land
+        tt = np.linspace(result.liftoff_time_s, t_land, n)
         dt = tt - result.liftoff_time_s
         xf = result.liftoff_x_m + result.vx_mps * dt
         zf = result.liftoff_z_m + result.vz_mps * dt - 0.5 * gravity_mps2 * dt * dt
-        t = np.concatenate([t[pre], tt])
-        x = np.concatenate([x[pre], xf])
-        z = np.concatenate([z[pre], zf])
+        t = np.concatenate([t[pre], tt, t[post]])
+        x = np.concatenate([x[pre], xf, x[post]])
+        z = np.concatenate([z[pre], zf, z[post]])
     return t, np.hypot(x - x0, z - z0)
 
 
