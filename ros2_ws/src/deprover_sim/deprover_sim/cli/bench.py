@@ -46,7 +46,20 @@ def bench_hop(repeat: int) -> dict:
     }
 
 
-SECTIONS: dict[str, Callable[[int], dict]] = {'hop': bench_hop}
+def bench_thermal(repeat: int) -> dict:
+    from deprover_sim.thermal.history import MAP_LE_M, MAP_QR_W, run_history
+    from deprover_sim.thermal.model import ThermalParams
+    p = ThermalParams()
+    passive_s, _ = _best_of(lambda: run_history(p, 'passive'), repeat)
+    deploy_s, _ = _best_of(lambda: run_history(p, 'deployment'), repeat)
+    grid = p.with_(radiator_side_m=MAP_LE_M[:, None], internal_heat_w=MAP_QR_W[None, :])
+    map_s, _ = _best_of(lambda: [run_history(grid, m) for m in ('passive', 'deployment')], max(1, repeat // 2))
+    return {'thermal_history_wall_s': max(passive_s, deploy_s), 'thermal_history_passive_wall_s': passive_s,
+            'thermal_history_deployment_wall_s': deploy_s, 'thermal_map_wall_s': map_s,
+            'thermal_map_designs': int(MAP_LE_M.size * MAP_QR_W.size)}
+
+
+SECTIONS: dict[str, Callable[[int], dict]] = {'hop': bench_hop, 'thermal': bench_thermal}
 
 LABELS = {
     'hop_wall_s': 'nominal hop, start to first touchdown [s]',
@@ -57,6 +70,10 @@ LABELS = {
     'torque_sweep_one_core_wall_s': '11-point torque sweep, one core [s]',
     'torque_sweep_parallel_speedup': '  parallel speed-up (ratio)',
     'torque_sweep_with_min_torque_refinement_wall_s': '  plus 3 parallel rounds narrowing the min torque [s]',
+    'thermal_history_wall_s': '3-hour thermal history, slower model [s]',
+    'thermal_history_passive_wall_s': '  passive [s]',
+    'thermal_history_deployment_wall_s': '  deployment [s]',
+    'thermal_map_wall_s': 'thermal-map, 99 designs x 2 models, 3 h [s]',
 }
 
 

@@ -32,9 +32,9 @@ def _mission_not_implemented(args: argparse.Namespace) -> int:
 
 
 def _registrars() -> list[Register]:
-    from deprover_sim.cli import bench, hop_cmds
-    return [hop_cmds.register_hop, hop_cmds.register_sweep, hop_cmds.register_experiment, bench.register,
-            _register_mission]
+    from deprover_sim.cli import bench, hop_cmds, thermal_cmds
+    return [hop_cmds.register_hop, hop_cmds.register_sweep, hop_cmds.register_experiment,
+            thermal_cmds.register, bench.register, _register_mission]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,101 @@
+"""The attitude-switched deployment law of the paper's eq. (1)-(2), as flown.
+
+Eq. (1)-(2): the lid is closed (theta_AB = 0) while theta_Th1 < theta_R < theta_Th2 (the
+radiator B1 faces the hot surface), open (theta_AB = 180 deg) otherwise (B1 faces space).
+
+What a flight engineer adds (the paper does not):
+* Hysteresis on the attitude: open -> closed as soon as theta_R enters (Th1, Th2); closed ->
+  open only once theta_R has left the wider band (Th1 - h, Th2 + h). The lid never opens inside
+  the hot band, and estimator noise at a threshold cannot make it chatter.
+* Cold protection: below `cold_guard_k` (default 10 K above the -30 degC limit) the lid is held
+  closed, keeping the internal heat Q_R in (closed: dT/dt = Q_R / C >= 0), until the temperature
+  is back above `cold_release_k`. So the law can never freeze the rover.
+
+Angles in rad (any value; wrapped internally to [0, 2 pi)); temperatures in K. Pure: no ROS,
+no simulator. Every function works on floats and, elementwise, on numpy arrays (the thermal
+studies run a whole design grid at once).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+TWO_PI = 2.0 * math.pi
+
+
+def wrap(angle_rad):
+    """Angle wrapped to [0, 2 pi) [rad]."""
+    return np.mod(angle_rad, TWO_PI)
+
+
+def arc_offset(theta_rad, lo_rad):
+    """Counter-clockwise angle from lo to theta, in [0, 2 pi) [rad]."""
+    return np.mod(theta_rad - lo_rad, TWO_PI)
+
+
+def in_band(theta_rad, lo_rad, hi_rad):
+    """True where theta lies strictly inside the counter-clockwise arc from lo to hi."""
+    off = arc_offset(theta_rad, lo_rad)
+    return (off > 0.0) & (off < arc_offset(hi_rad, lo_rad))
+
+
+@dataclass(frozen=True)
+class LawConfig:
+    """Thresholds and margins of the switching law [rad, K] (floats or equal-shape arrays)."""
+
+    theta_th1_rad: float
+    theta_th2_rad: float
+    hysteresis_rad: float = math.radians(3.0)
+    cold_guard_k: float = 243.15 + 10.0
+    cold_release_k: float = 243.15 + 15.0
+
+    def __post_init__(self) -> None:
+        for name in ('theta_th1_rad', 'theta_th2_rad', 'hysteresis_rad', 'cold_guard_k', 'cold_release_k'):
+            v = np.asarray(getattr(self, name), dtype=float)
+            if not np.all(np.isfinite(v)):
+                raise ValueError(f'{name} = {getattr(self, name)!r} must be finite')
+        h = np.asarray(self.hysteresis_rad)
+        if np.any(h < 0.0) or np.any(h >= math.pi / 2):
+            raise ValueError(f'hysteresis_rad = {self.hysteresis_rad!r} is outside the allowed range [0, pi/2)')
+        if np.any(np.asarray(self.cold_guard_k) <= 0.0) or np.any(np.asarray(self.cold_guard_k) > self.cold_release_k):
+            raise ValueError(f'cold_guard_k = {self.cold_guard_k!r} K must be > 0 and <= cold_release_k = '
+                             f'{self.cold_release_k!r} K')
+
+    @property
+    def closed_band_empty(self):
+        """True where no attitude is too hot (open everywhere)."""
+        return arc_offset(self.theta_th2_rad, self.theta_th1_rad) == 0.0
+
+
+def decide(cfg: LawConfig, was_open, cold_hold, theta_r_rad, temp_k):
+    """Next (open, cold_hold) for attitude theta_R [rad] and temperature [K], given the last."""
+    cold = np.where(cold_hold, temp_k < cfg.cold_release_k, temp_k < cfg.cold_guard_k)
+    h = cfg.hysteresis_rad
+    stays_closed_band = in_band(theta_r_rad, cfg.theta_th1_rad - h, cfg.theta_th2_rad + h)
+    hot = np.where(was_open, in_band(theta_r_rad, cfg.theta_th1_rad, cfg.theta_th2_rad), stays_closed_band)
+    is_open = ~cold & (~hot | cfg.closed_band_empty)
+    if np.ndim(is_open) == 0:
+        return bool(is_open), bool(cold)
+    return is_open, cold
+
+
+def initial_decision(cfg: LawConfig, theta_r_rad, temp_k):
+    """(open, cold_hold) of a law started at this attitude and temperature (no history)."""
+    return decide(cfg, np.ones_like(np.asarray(theta_r_rad), dtype=bool), np.zeros_like(np.asarray(temp_k), dtype=bool),
+                  theta_r_rad, temp_k)
+
+
+def switch_distance(cfg: LawConfig, is_open, theta_r_rad, direction):
+    """Rotation [rad, >= 0] until the attitude part of the law changes its decision, turning
+    in `direction` (+1 counter-clockwise, -1 clockwise) at constant temperature; inf where it
+    never changes (closed band empty)."""
+    h = cfg.hysteresis_rad
+    fwd = direction > 0
+    # open: the next entry into (Th1, Th2): at Th1 turning forward, at Th2 turning back
+    # closed: the exit of (Th1 - h, Th2 + h): at Th2 + h forward, at Th1 - h back
+    target = np.where(is_open, np.where(fwd, cfg.theta_th1_rad, cfg.theta_th2_rad),
+                      np.where(fwd, cfg.theta_th2_rad + h, cfg.theta_th1_rad - h))
+    dist = np.where(fwd, arc_offset(target, theta_r_rad), arc_offset(theta_r_rad, target))
+    return np.where(cfg.closed_band_empty, np.inf, dist)

@@ -1,0 +1,236 @@
+"""`deprover thermal | thermal-sweep | thermal-map | thresholds`: the paper's thermal studies.
+
+Degrees and degC at this edge only; everything inside is SI (rad, K).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+import numpy as np
+
+from deprover_sim.errors import ParameterError, UsageError
+
+ZERO_C = 273.15
+from deprover_sim.thermal.history import MAP_LE_M, MAP_QR_W, SWEEP_LE_M, SWEEP_QR_W  # noqa: E402
+
+# field of ThermalParams -> the command-line flag that sets it (for error messages)
+FLAGS = {'radiator_side_m': '--le', 'internal_heat_w': '--qr', 'ground_temp_k': '--surface-temp-c',
+         'sun_elevation_rad': '--sun-elev-deg', 'sun_azimuth_rad': '--sun-azimuth-deg',
+         'initial_temp_k': '--initial-temp-c', 'tumble_rate_radps': '--tumble-rate-deg',
+         'temp_max_k': '--t-max-c', 'temp_min_k': '--t-min-c', 'osr_emissivity': '--osr-emissivity',
+         'osr_absorptivity': '--osr-absorptivity', 'ground_emissivity': '--ground-emissivity',
+         'albedo': '--albedo', 'heat_capacity_j_per_k': '--heat-capacity', 'solar_flux_w_m2': '--solar-flux'}
+
+
+def add_thermal_args(p: argparse.ArgumentParser, design: bool = True) -> None:
+    if design:
+        p.add_argument('--le', type=float, default=0.2, metavar='M', help='radiator side L_E [m] (0.2)')
+        p.add_argument('--qr', type=float, default=4.0, metavar='W', help='internal heat Q_R [W] (4)')
+    p.add_argument('--surface-temp-c', type=float, default=140.0, metavar='C', help='asteroid surface [degC] (140)')
+    p.add_argument('--sun-elev-deg', type=float, default=60.0, metavar='D', help='sun elevation lambda [deg] (60)')
+    p.add_argument('--sun-azimuth-deg', type=float, default=85.0, metavar='D',
+                   help='sun azimuth psi from the direction of travel [deg] (85)')
+    p.add_argument('--initial-temp-c', type=float, default=30.0, metavar='C', help='initial temperature [degC] (30)')
+    p.add_argument('--tumble-rate-deg', type=float, default=30.0, metavar='D', help='tumble rate [deg/s] (30)')
+    p.add_argument('--t-max-c', type=float, default=60.0, metavar='C', help='allowable maximum [degC] (60)')
+    p.add_argument('--t-min-c', type=float, default=-30.0, metavar='C', help='allowable minimum [degC] (-30)')
+    p.add_argument('--osr-emissivity', type=float, default=0.8, help='OSR IR emissivity, (0, 1] (0.8)')
+    p.add_argument('--osr-absorptivity', type=float, default=0.1, help='OSR solar absorptivity, [0, 1] (0.1)')
+    p.add_argument('--ground-emissivity', type=float, default=0.9, help='surface IR emissivity, (0, 1] (0.9)')
+    p.add_argument('--albedo', type=float, default=0.1, help='surface albedo, [0, 1] (0.1)')
+    p.add_argument('--solar-flux', type=float, default=1515.0, metavar='W/M2', help='solar flux [W/m^2] (1515)')
+    p.add_argument('--heat-capacity', type=float, default=1000.0, metavar='J/K', help='heat capacity C [J/K] (1000)')
+
+
+def thermal_params(args: argparse.Namespace, **override):
+    from deprover_sim.thermal.model import ThermalParams
+    values = dict(radiator_side_m=getattr(args, 'le', 0.2), internal_heat_w=getattr(args, 'qr', 4.0),
+                  ground_temp_k=args.surface_temp_c + ZERO_C, sun_elevation_rad=math.radians(args.sun_elev_deg),
+                  sun_azimuth_rad=math.radians(args.sun_azimuth_deg), initial_temp_k=args.initial_temp_c + ZERO_C,
+                  tumble_rate_radps=math.radians(args.tumble_rate_deg), temp_max_k=args.t_max_c + ZERO_C,
+                  temp_min_k=args.t_min_c + ZERO_C, osr_emissivity=args.osr_emissivity,
+                  osr_absorptivity=args.osr_absorptivity, ground_emissivity=args.ground_emissivity,
+                  albedo=args.albedo, solar_flux_w_m2=args.solar_flux, heat_capacity_j_per_k=args.heat_capacity)
+    values.update(override)
+    try:
+        return ThermalParams(**values)
+    except ParameterError as err:
+        field = str(err).split(' ', 1)[0]
+        raise ParameterError(f'{FLAGS.get(field, field)}: {err}') from err
+
+
+def _check_duration(args: argparse.Namespace) -> None:
+    if not (math.isfinite(args.duration) and 0 < args.duration <= 30 * 86400):
+        raise UsageError(f'--duration = {args.duration!r} s is outside the allowed range (0, 2592000]')
+    if not (math.isfinite(args.dt) and 0 < args.dt <= 60):
+        raise UsageError(f'--dt = {args.dt!r} s is outside the allowed range (0, 60]')
+
+
+def _scalar(v):
+    a = np.asarray(v)
+    return float(a) if a.ndim == 0 else a.tolist()
+
+
+def _emit(obj: dict, as_json: bool, lines: list[str]) -> None:
+    print(json.dumps(obj, indent=2, allow_nan=False) if as_json else '\n'.join(lines))
+
+
+def _common_run_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument('--model', choices=('passive', 'deployment'), default='deployment')
+    p.add_argument('--duration', type=float, default=3 * 3600.0, metavar='S', help='run length [s] (10800 = 3 h)')
+    p.add_argument('--dt', type=float, default=2.0, metavar='S', help='integration step [s] (2)')
+    p.add_argument('--json', action='store_true')
+    p.add_argument('--plot', metavar='FILE.png')
+
+
+# ------------------------------------------------------------------------------- thermal
+def register(sub) -> None:
+    p = sub.add_parser('thermal', help='temperature history, passive or deployment model (Fig. 5-6)')
+    add_thermal_args(p)
+    _common_run_args(p)
+    p.set_defaults(func=cmd_thermal)
+    p = sub.add_parser('thermal-sweep', help='L_E or Q_R variation on one plot (Fig. 5(a,b), 6(a,b))')
+    p.add_argument('variable', choices=('le', 'qr'))
+    add_thermal_args(p)
+    _common_run_args(p)
+    p.set_defaults(func=cmd_sweep)
+    p = sub.add_parser('thermal-map', help='max/min temperature over an (L_E, Q_R) grid, both models')
+    add_thermal_args(p, design=False)
+    p.add_argument('--duration', type=float, default=3 * 3600.0, metavar='S')
+    p.add_argument('--dt', type=float, default=2.0, metavar='S')
+    p.add_argument('--json', action='store_true')
+    p.add_argument('--plot', metavar='FILE.png')
+    p.set_defaults(func=cmd_map)
+    p = sub.add_parser('thresholds', help='theta_Th1, theta_Th2 and the equilibrium curve over attitude')
+    add_thermal_args(p)
+    p.add_argument('--json', action='store_true')
+    p.add_argument('--plot', metavar='FILE.png')
+    p.set_defaults(func=cmd_thresholds)
+
+
+def _figures_dict(run, params) -> dict:
+    fig = {k: _scalar(v) for k, v in run.figures(params).items()}
+    th1, th2 = run.thresholds_rad
+    fig['theta_th1_deg'] = None if th1 is None else _scalar(np.degrees(th1))
+    fig['theta_th2_deg'] = None if th2 is None else _scalar(np.degrees(th2))
+    return fig
+
+
+def cmd_thermal(args: argparse.Namespace) -> int:
+    from deprover_sim.thermal.history import run_history
+    _check_duration(args)
+    params = thermal_params(args)
+    run = run_history(params, args.model, args.duration, args.dt)
+    out = {'model': args.model, 'le_m': args.le, 'qr_w': args.qr, 'duration_s': args.duration, 'dt_s': args.dt}
+    out.update(_figures_dict(run, params))
+    if args.plot:
+        from deprover_sim.thermal.plots import plot_histories
+        plot_histories(run.t_s, [run.temp_k - ZERO_C], [f'{args.model}, L_E = {args.le:g} m, Q_R = {args.qr:g} W'],
+                       f'{args.model} rover: temperature history', args.t_min_c, args.t_max_c, args.plot)
+        out['plot'] = args.plot
+    lines = [f"thermal ({args.model}, L_E = {args.le:g} m, Q_R = {args.qr:g} W, {args.duration / 3600:g} h)",
+             f"  T max / min / final   {out['t_max_c']:.2f} / {out['t_min_c']:.2f} / {out['t_final_c']:.2f} degC",
+             f"  time above {args.t_max_c:g} degC   {out['time_above_max_s']:.0f} s",
+             f"  time below {args.t_min_c:g} degC  {out['time_below_min_s']:.0f} s",
+             f"  fraction open         {out['open_fraction']:.3f}",
+             f"  energy balance error  {out['energy_balance_rel_error']:.2e} (relative)"]
+    if out['theta_th1_deg'] is not None:
+        lines.append(f"  thresholds            {out['theta_th1_deg']:.2f}, {out['theta_th2_deg']:.2f} deg")
+    _emit(out, args.json, lines)
+    return 0
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from deprover_sim.thermal.history import run_history
+    _check_duration(args)
+    if args.variable == 'le':
+        values, key = SWEEP_LE_M, 'le_m'
+        params = thermal_params(args, radiator_side_m=values)
+        label = [f'L_E = {v:.2f} m' for v in values]
+        title = f'{args.model}: radiator area variation (Q_R = {args.qr:g} W)'
+    else:
+        values, key = SWEEP_QR_W, 'qr_w'
+        params = thermal_params(args, internal_heat_w=values)
+        label = [f'Q_R = {v:g} W' for v in values]
+        title = f'{args.model}: internal heat variation (L_E = {args.le:g} m)'
+    run = run_history(params, args.model, args.duration, args.dt)
+    figs = run.figures(params)
+    th1, th2 = run.thresholds_rad
+    rows = []
+    for i, v in enumerate(values):
+        row = {key: float(v)}
+        row.update({k: float(np.asarray(f)[i]) if np.ndim(f) else float(f) for k, f in figs.items()})
+        if th1 is not None:
+            row['theta_th1_deg'] = float(np.degrees(np.broadcast_to(th1, values.shape)[i]))
+            row['theta_th2_deg'] = float(np.degrees(np.broadcast_to(th2, values.shape)[i]))
+        rows.append(row)
+    out = {'model': args.model, 'variable': args.variable, 'duration_s': args.duration, 'points': rows,
+           'all_exceed_max': all(r['t_max_c'] > args.t_max_c for r in rows),
+           'all_within_range': all(r['t_max_c'] <= args.t_max_c and r['t_min_c'] >= args.t_min_c for r in rows)}
+    if args.plot:
+        from deprover_sim.thermal.plots import plot_histories
+        plot_histories(run.t_s, [run.temp_k[:, i] - ZERO_C for i in range(len(values))], label, title,
+                       args.t_min_c, args.t_max_c, args.plot)
+        out['plot'] = args.plot
+    lines = [title] + [f"  {r[key]:6.2f}: T max {r['t_max_c']:7.2f}, min {r['t_min_c']:7.2f}, final {r['t_final_c']:7.2f} "
+                       f"degC, open {r['open_fraction']:.3f}" for r in rows]
+    _emit(out, args.json, lines)
+    return 0
+
+
+def cmd_map(args: argparse.Namespace) -> int:
+    from deprover_sim.thermal.history import run_history
+    _check_duration(args)
+    params = thermal_params(args, radiator_side_m=MAP_LE_M[:, None], internal_heat_w=MAP_QR_W[None, :])
+    maps = {}
+    for model in ('passive', 'deployment'):
+        figs = run_history(params, model, args.duration, args.dt).figures(params)
+        maps[model] = {k: np.asarray(figs[k]).tolist() for k in ('t_max_c', 't_min_c', 'open_fraction')}
+    tmax = np.asarray(maps['deployment']['t_max_c'])
+    tmin = np.asarray(maps['deployment']['t_min_c'])
+    ok = (tmax <= args.t_max_c) & (tmin >= args.t_min_c)
+    passive_ok = (np.asarray(maps['passive']['t_max_c']) <= args.t_max_c) & (np.asarray(maps['passive']['t_min_c']) >= args.t_min_c)
+    region = [{'le_m': float(MAP_LE_M[i]), 'qr_w': float(MAP_QR_W[j])} for i, j in zip(*np.nonzero(ok))]
+    out = {'le_m': MAP_LE_M.tolist(), 'qr_w': MAP_QR_W.tolist(), 'duration_s': args.duration, 'maps': maps,
+           'deployment_in_range': ok.tolist(), 'deployment_in_range_points': region,
+           'passive_in_range_points': [{'le_m': float(MAP_LE_M[i]), 'qr_w': float(MAP_QR_W[j])}
+                                       for i, j in zip(*np.nonzero(passive_ok))]}
+    if args.plot:
+        from deprover_sim.thermal.plots import plot_map
+        plot_map(MAP_LE_M, MAP_QR_W, maps, args.t_min_c, args.t_max_c, args.plot)
+        out['plot'] = args.plot
+    lines = [f'thermal map over {args.duration / 3600:g} h: deployment rover within {args.t_min_c:g}..{args.t_max_c:g} degC '
+             f'(# in range, . not)', '  L_E \\ Q_R ' + ' '.join(f'{q:4.0f}' for q in MAP_QR_W)]
+    lines += [f'  {MAP_LE_M[i]:8.2f}   ' + ' '.join('   #' if ok[i, j] else '   .' for j in range(len(MAP_QR_W)))
+              for i in range(len(MAP_LE_M))]
+    lines.append(f'  {len(region)} of {ok.size} designs in range (deployment); {len(out["passive_in_range_points"])} (passive)')
+    _emit(out, args.json, lines)
+    return 0
+
+
+def cmd_thresholds(args: argparse.Namespace) -> int:
+    from deprover_sim.thermal.model import equilibrium_temp_k, heat_terms_w, thresholds
+    params = thermal_params(args)
+    th1, th2 = thresholds(params)
+    theta = np.radians(np.arange(0.0, 360.5, 1.0))
+    t_eq = np.asarray(equilibrium_temp_k(params, theta)) - ZERO_C
+    terms = {k: float(v) for k, v in heat_terms_w(params, 0.0).items()}
+    out = {'theta_th1_deg': math.degrees(th1), 'theta_th2_deg': math.degrees(th2),
+           't_eq_facing_space_c': float(t_eq[0]), 't_eq_facing_surface_c': float(t_eq[180]),
+           'curve': {'theta_deg': np.degrees(theta).tolist(), 't_eq_c': t_eq.tolist()},
+           'heat_facing_space_w': terms,
+           'heat_facing_surface_w': {k: float(v) for k, v in heat_terms_w(params, math.pi).items()}}
+    if args.plot:
+        from deprover_sim.thermal.plots import plot_thresholds
+        plot_thresholds(np.degrees(theta), t_eq, math.degrees(th1), math.degrees(th2), args.t_max_c, args.plot)
+        out['plot'] = args.plot
+    lines = [f"thresholds (L_E = {args.le:g} m, Q_R = {args.qr:g} W, surface {args.surface_temp_c:g} degC, "
+             f"sun elevation {args.sun_elev_deg:g} deg)",
+             f"  theta_Th1 = {out['theta_th1_deg']:.2f} deg, theta_Th2 = {out['theta_th2_deg']:.2f} deg "
+             f"(closed in between, eq. 1)",
+             f"  open equilibrium: {out['t_eq_facing_space_c']:.1f} degC facing space, "
+             f"{out['t_eq_facing_surface_c']:.1f} degC facing the surface"]
+    _emit(out, args.json, lines)
+    return 0
