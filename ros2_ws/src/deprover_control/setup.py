@@ -21,6 +21,9 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'attitude_estimator = deprover_control.nodes.attitude_estimator:main',
+            'thermal_controller = deprover_control.nodes.thermal_controller:main',
+            'motor_driver = deprover_control.nodes.motor_driver:main',
         ],
     },
 )

@@ -22,6 +22,7 @@ setup(
     entry_points={
         'console_scripts': [
             'deprover = deprover_sim.cli.main:main',
+            'plant = deprover_sim.nodes.plant:main',
         ],
     },
 )

@@ -192,7 +192,9 @@ class HopSimulation:
                     fz = max(0.0, self.k * (-z) - self.c * vz)
                     g[i] = self.mu * fz - abs(self.k * s[i] + self.c * vx)
         pen = max(pen, -zmin)
-        if self.phase in ('push', 'contact'):
+        if self.phase == 'world':
+            pass                          # free-running world (the plant node): no phase events
+        elif self.phase in ('push', 'contact'):
             g[N_CORNERS] = pen            # > 0 while some corner penetrates; < 0 once all clear
         else:
             g[N_CORNERS] = zmin           # > 0 in flight; < 0 at touchdown

@@ -1,0 +1,1 @@
+"""rclpy node shells of the onboard software."""

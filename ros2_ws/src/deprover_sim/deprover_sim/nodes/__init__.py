@@ -1,0 +1,1 @@
+"""rclpy node shells of the simulator side: the plant (world) and the bag recorder."""

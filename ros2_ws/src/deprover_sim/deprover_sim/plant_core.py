@@ -1,0 +1,211 @@
+"""The world of the node system, without ROS: hop dynamics + DC motor + thermal model + sensors.
+
+`PlantCore.step(duty, enable, dt)` advances the two-body rover on the ground (the same DAE
+model, contact and integrator as `scripts/deprover hop`) with the hinge torque of the DC motor
+driven by the held PWM duty, and the lumped thermal model with the attitude and exposure of the
+simulated bodies (theta_R = angle of Body B; exposure from the real hinge angle, or always 1
+for the passive rover). `sensors()` samples the onboard sensors with their noise, bias and rate.
+
+Motor drive (`drive`): 'current' -- the H-bridge regulates current, so the duty is a fraction
+of the stall current and the torque follows it (a torque source; the default for the Table 2
+rover, as in section 4.2); 'voltage' -- the duty sets the armature voltage and back-EMF acts
+(the prototype's drive, section 5).
+
+Time is integer nanoseconds at the interface; seconds inside.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from deprover_sim.errors import ParameterError
+from deprover_sim.hop.geometry import STANDARD_GRAVITY_MPS2, RoverGeometry, uniform_rover
+from deprover_sim.hop.motor import DCMotor
+from deprover_sim.hop.multibody import N_CORNERS
+from deprover_sim.hop.simulation import HopConfig, HopSimulation, initial_state
+from deprover_sim.thermal.model import ThermalParams, absorbed_heat_w, exposure_from_hinge, step_temperature
+
+NS = 1_000_000_000
+CONTACT_SWITCH_M = 1e-6   # a corner closes its switch within 1 um of the ground
+
+
+@dataclass(frozen=True)
+class SensorNoise:
+    """White noise (std) and constant bias of one sensor channel [channel units]."""
+
+    std: float = 0.0
+    bias: float = 0.0
+
+
+@dataclass(frozen=True)
+class PlantConfig:
+    """Everything the world needs (SI)."""
+
+    geometry: RoverGeometry = field(default_factory=uniform_rover)
+    gravity_mps2: float = 1e-4 * STANDARD_GRAVITY_MPS2
+    deploy: str = 'A'
+    motor: DCMotor = field(default_factory=DCMotor)
+    drive: str = 'current'
+    thermal: ThermalParams = field(default_factory=ThermalParams)
+    passive: bool = False
+    rtol: float = 1e-6
+    seed: int = 1
+    gyro: SensorNoise = SensorNoise(std=1e-4, bias=2e-4)          # rad/s
+    accel: SensorNoise = SensorNoise(std=2e-5, bias=0.0)          # m/s^2
+    sun: SensorNoise = SensorNoise(std=math.radians(0.5))         # rad
+    encoder: SensorNoise = SensorNoise(std=1e-4)                  # rad (rate: rad/s, same std / dt)
+    thermometer: SensorNoise = SensorNoise(std=0.05)              # K
+
+    def __post_init__(self) -> None:
+        if self.drive not in ('current', 'voltage'):
+            raise ParameterError(f"drive = {self.drive!r} is not one of 'current', 'voltage'")
+        if not (math.isfinite(self.gravity_mps2) and self.gravity_mps2 > 0):
+            raise ParameterError(f'gravity = {self.gravity_mps2!r} m/s^2 is outside the allowed range (0, inf)')
+
+
+@dataclass
+class Truth:
+    """The true state after a step (SI, world X-Z)."""
+
+    t_ns: int
+    body_a: tuple[float, float, float, float, float, float]
+    body_b: tuple[float, float, float, float, float, float]
+    hinge_rad: float
+    hinge_rate_radps: float
+    torque_nm: float
+    com: tuple[float, float, float, float]
+    contact_fx_n: list[float]
+    contact_fz_n: list[float]
+    in_contact: bool
+    attitude_rad: float
+    exposure: float
+    temperature_k: float
+    hops_completed: int
+    accel_b_world: tuple[float, float]
+
+
+class PlantCore:
+    """The simulated rover and its sensors."""
+
+    def __init__(self, cfg: PlantConfig) -> None:
+        self.cfg = cfg
+        self.duty = 0.0
+        self.enable = False
+        hop_cfg = HopConfig(geometry=cfg.geometry, push_law=self._torque, flight_law=self._torque,
+                            gravity_mps2=cfg.gravity_mps2, deploy=cfg.deploy, rtol=cfg.rtol,
+                            reflected_inertia_kgm2=cfg.motor.reflected_inertia_kgm2 if cfg.drive == 'voltage' else 0.0)
+        self.sim = HopSimulation(hop_cfg)
+        self.sim.phase = 'world'
+        self.model = self.sim.model
+        self.y = initial_state(self.model, cfg.deploy)
+        for i, z in enumerate(self.model.corner_heights(self.y)):
+            self.sim.modes.mode[i] = 1 if z < 0 else 0
+        self.t_s = 0.0
+        self.t_ns = 0
+        self.temp_k = float(cfg.thermal.initial_temp_k)
+        self.rng = np.random.default_rng(cfg.seed)
+        self.hops_completed = 0
+        self._flew = False
+        self.touched = [bool(z < CONTACT_SWITCH_M) for z in self.model.corner_heights(self.y)]
+        self._h = 1e-4
+        sx, _, sz = cfg.thermal.sun_vector
+        self.sun_angle_world = math.atan2(sz, sx)         # sun direction projected on X-Z
+        self.sun_irradiance = cfg.thermal.solar_flux_w_m2 * math.hypot(sx, sz)
+        self.truth = self._truth(0.0)
+
+    # ---------------------------------------------------------------- motor
+    def _torque(self, t: float, theta: float, theta_dot: float) -> float:
+        if not self.enable:
+            return 0.0
+        m = self.cfg.motor
+        if self.cfg.drive == 'current':
+            return max(-1.0, min(1.0, self.duty)) * m.output_stall_torque_nm
+        return m.hinge_torque(self.duty, theta_dot)
+
+    # ---------------------------------------------------------------- stepping
+    def step(self, duty: float, enable: bool, dt_s: float) -> Truth:
+        """Advance by dt_s with the PWM held [s]; NaN duty is treated as 0 (and not applied)."""
+        self.duty = duty if math.isfinite(duty) else 0.0
+        self.enable = bool(enable) and math.isfinite(duty)
+        t0 = self.t_s
+        from deprover_sim.hop.integrator import integrate
+        touched = [z < CONTACT_SWITCH_M for z in self.model.corner_heights(self.y)]
+
+        def on_step(t: float, y: np.ndarray) -> str | None:
+            for i, z in enumerate(self.model.corner_heights(y)):
+                if z < CONTACT_SWITCH_M:
+                    touched[i] = True
+            return self.sim.on_step(t, y)
+
+        res = integrate(self.sim.rhs, t0, self.y, t0 + dt_s, self.sim.tol, self.sim.guards, self.sim.on_event,
+                        on_step, h0=self._h, stats=self.sim.stats)
+        self.touched = [bool(v) for v in touched]
+        self._h = max(1e-6, min(dt_s, 1e-3))
+        theta_mid = 0.5 * (self.y[5] + res.y[5])
+        self.y = res.y
+        self.t_s = t0 + dt_s
+        self.t_ns += int(round(dt_s * NS))
+        # thermal: attitude and exposure from the simulated bodies over the step (midpoint)
+        p = self.cfg.thermal
+        exposure = 1.0 if self.cfg.passive else float(exposure_from_hinge(self.y[5] - self.y[2]))
+        self.temp_k = float(step_temperature(p, self.temp_k, float(absorbed_heat_w(p, theta_mid)), exposure, dt_s)[0])
+        self.truth = self._truth(exposure)
+        touched_any = any(self.touched)
+        if not touched_any:
+            self._flew = True
+        elif self._flew:
+            self.hops_completed += 1     # a landing (first touchdown after a flight)
+            self._flew = False
+        return self.truth
+
+    def _truth(self, exposure: float) -> Truth:
+        y = self.y
+        forces, tau = self.model.ground_forces(self.t_s, y, self.sim.modes, self._torque)
+        dy = self.model.dae_rhs(self.t_s, y, self.sim.modes, self._torque)
+        heights = self.model.corner_heights(y)
+        return Truth(
+            t_ns=self.t_ns, body_a=tuple(float(v) for v in (y[0], y[1], y[2], y[6], y[7], y[8])),
+            body_b=tuple(float(v) for v in (y[3], y[4], y[5], y[9], y[10], y[11])),
+            hinge_rad=float(y[5] - y[2]), hinge_rate_radps=float(y[11] - y[8]), torque_nm=float(tau),
+            com=tuple(float(v) for v in self.model.com(y)),
+            contact_fx_n=[float(f[0]) for f in forces], contact_fz_n=[float(f[1]) for f in forces],
+            in_contact=any(z < 0.0 for z in heights), attitude_rad=float(y[5] % (2 * math.pi)),
+            exposure=exposure, temperature_k=self.temp_k, hops_completed=self.hops_completed,
+            accel_b_world=(float(dy[9]), float(dy[10])))
+
+    # ---------------------------------------------------------------- sensors
+    def _noisy(self, value: float, noise: SensorNoise) -> float:
+        return value + noise.bias + (noise.std * float(self.rng.standard_normal()) if noise.std > 0 else 0.0)
+
+    def imu(self) -> tuple[float, tuple[float, float]]:
+        """Gyro rate about +Y [rad/s] and accelerometer specific force in B's frame (x, z) [m/s^2]."""
+        tr = self.truth
+        phi = tr.body_b[2]
+        fx, fz = tr.accel_b_world[0], tr.accel_b_world[1] + self.cfg.gravity_mps2   # f = a - g
+        c, s = math.cos(phi), math.sin(phi)
+        bx, bz = c * fx + s * fz, -s * fx + c * fz
+        return (self._noisy(tr.body_b[5], self.cfg.gyro),
+                (self._noisy(bx, self.cfg.accel), self._noisy(bz, self.cfg.accel)))
+
+    def sun_sensor(self) -> tuple[float, float, bool]:
+        """Sun angle in B's frame (X-Z) [rad], irradiance [W/m^2], visible."""
+        visible = self.cfg.thermal.sun_elevation_rad > 0
+        angle = (self.sun_angle_world - self.truth.body_b[2]) % (2 * math.pi)
+        return (self._noisy(angle, self.cfg.sun) % (2 * math.pi), self.sun_irradiance if visible else 0.0, visible)
+
+    def encoder(self, dt_s: float) -> tuple[float, float, float]:
+        """Hinge angle [rad], rate [rad/s], motor torque [N m]."""
+        tr = self.truth
+        return (self._noisy(tr.hinge_rad, self.cfg.encoder),
+                tr.hinge_rate_radps + (self.cfg.encoder.std / dt_s) * float(self.rng.standard_normal()) * 0.1,
+                tr.torque_nm)
+
+    def thermometer(self) -> float:
+        """Measured temperature [K]."""
+        return self._noisy(self.temp_k, self.cfg.thermometer)
+
+    def contact_switches(self) -> list[bool]:
+        """Per corner: touched the ground at any time during the last step (latched switch)."""
+        return list(self.touched[:N_CORNERS])
