@@ -289,3 +289,112 @@ def test_nodes_reject_bad_parameters_at_start(pkg, exe, arg, message):
                          timeout=60, env=dict(os.environ, ROS_DOMAIN_ID='0'))
     assert out.returncode == 2
     assert message in out.stderr
+
+
+# ------------------------------------------------------------------------ thermal, services
+THERMAL_TEST_PLANT = {'start_delay_s': 1.0, 'heat_capacity_j_per_k': 8.0, 'qr_w': 2.0}
+# A small heat capacity (8 J/K: thermal time constant ~0.5 min instead of ~1 h) makes the
+# temperature respond within a 47 s hop, so a few hops show what hours of hopping would.
+
+
+def test_repeated_hops_keep_the_deployment_rover_in_range():
+    h = RosHarness()
+    try:
+        make_graph(h, plant=THERMAL_TEST_PLANT)
+        node, rec = observe(h)
+        for _ in range(2):
+            goal = send_hop(h, node)
+            assert goal.accepted
+            res = goal.get_result_async()
+            h.spin_until(res.done, 600, 'the hop result')
+        temps = [m.temperature_k - 273.15 for m in rec.truth]
+        flying = [m for m in rec.truth if m.phase == RoverState.PHASE_IN_FLIGHT]
+        assert len(flying) > 2000, 'mostly in flight'
+        assert -30.0 <= min(temps) and max(temps) <= 60.0
+        assert max(temps) > 35.0, 'the run was hot enough to matter'
+    finally:
+        h.close()
+
+
+def test_the_same_hop_with_the_passive_rover_exceeds_60c():
+    h = RosHarness()
+    try:
+        make_graph(h, plant={**THERMAL_TEST_PLANT, 'passive': True}, controller={'passive': True})
+        node, rec = observe(h)
+        assert send_hop(h, node).accepted
+        h.spin_until(lambda: rec.truth and rec.truth[-1].temperature_k - 273.15 > 60.0, 600, 'over 60 degC')
+        assert rec.truth[-1].phase == RoverState.PHASE_IN_FLIGHT
+    finally:
+        h.close()
+
+
+def _command(h: RosHarness, node, opcode: int, args=()):
+    from deprover_msgs.srv import Command
+    client = node.create_client(Command, '/controller/command')
+    h.spin_until(client.service_is_ready, 20, 'the command service')
+    future = client.call_async(Command.Request(opcode=opcode, args=list(args)))
+    h.spin_until(future.done, 20, 'the command response')
+    return future.result()
+
+
+def test_command_service_safe_reset_thresholds_noop():
+    from deprover_msgs.srv import Command
+    h = RosHarness()
+    try:
+        make_graph(h, plant={'start_delay_s': 0.5})
+        node, rec = observe(h)
+        h.spin_until(lambda: len(rec.truth) > 60, 60, 'ticks')
+        assert _command(h, node, Command.Request.NOOP).status == Command.Response.OK
+        r = _command(h, node, Command.Request.SET_THRESHOLDS, [math.nan, 5.0])
+        assert r.status == Command.Response.VALIDATION_ERROR and 'finite' in r.message
+        r = _command(h, node, Command.Request.SET_THRESHOLDS, [2.0, 1.0])
+        assert r.status == Command.Response.VALIDATION_ERROR and '0 < theta_th1 < pi < theta_th2' in r.message
+        assert _command(h, node, Command.Request.SET_THRESHOLDS, [1.2, 5.0]).status == Command.Response.OK
+        h.spin_until(lambda: rec.states[-1].theta_th1_rad == 1.2, 10, 'the new thresholds')
+        assert _command(h, node, 99).status == Command.Response.VALIDATION_ERROR
+        assert _command(h, node, Command.Request.SAFE).status == Command.Response.OK
+        h.spin_until(lambda: rec.states[-1].state == ControllerState.SAFE, 10, 'SAFE')
+        assert not send_hop(h, node).accepted, 'no hop from SAFE'
+        r = _command(h, node, Command.Request.RESET)
+        assert r.status == Command.Response.OK
+        h.spin_until(lambda: rec.states[-1].state == ControllerState.CLOSED, 10, 'CLOSED')
+        assert any('SAFE commanded' in e.text for e in rec.events)
+    finally:
+        h.close()
+
+
+def test_every_node_publishes_a_heartbeat_on_diagnostics():
+    from diagnostic_msgs.msg import DiagnosticArray
+    h = RosHarness()
+    try:
+        make_graph(h, plant={'start_delay_s': 0.2})
+        node = h.node('diag_observer')
+        beats: dict[str, list[int]] = {}
+
+        def on_diag(msg):
+            for st in msg.status:
+                hb = next(int(kv.value) for kv in st.values if kv.key == 'heartbeat')
+                beats.setdefault(st.name, []).append(hb)
+
+        node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, COMMAND_QOS)
+        names = {'plant', 'attitude_estimator', 'thermal_controller', 'motor_driver'}
+        h.spin_until(lambda: names <= set(beats) and all(len(beats[n]) >= 3 for n in names), 120, 'heartbeats')
+        for n in names:
+            assert beats[n][:3] == sorted(beats[n][:3]) and beats[n][2] > beats[n][0]
+    finally:
+        h.close()
+
+
+def test_realtime_clock_mode_paces_sim_time_to_the_wall():
+    import time
+    h = RosHarness()
+    try:
+        make_graph(h, plant={'clock_mode': 'realtime'})
+        node, rec = observe(h)
+        h.spin_until(lambda: len(rec.truth) > 5, 30, 'ticks')
+        w0, s0 = time.monotonic(), _t(rec.truth[-1])
+        h.spin_until(lambda: time.monotonic() - w0 > 2.0, 10)
+        rate = (_t(rec.truth[-1]) - s0) / (time.monotonic() - w0)
+        assert 0.7 < rate < 1.1, f'sim/wall = {rate:.2f}'
+    finally:
+        h.close()

@@ -24,3 +24,4 @@ thermal_controller:
     max_push_s: 30.0
     lid_torque_nm: 0.005
     lid_rate_radps: 1.0
+    passive: false                 # true: the passive rover (no deployment law in flight)

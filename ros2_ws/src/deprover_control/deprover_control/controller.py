@@ -51,6 +51,7 @@ class ControllerConfig:
     lid_torque_nm: float = 5e-3
     lid_rate_radps: float = 1.0
     closed_tolerance_rad: float = math.radians(5.0)
+    passive: bool = False                      # a passive rover: no deployment law, lid held closed
 
     def __post_init__(self) -> None:
         for name in ('temp_max_k', 'temp_min_k', 'safe_temp_max_k', 'safe_temp_min_k', 'attitude_stale_s',
@@ -303,6 +304,10 @@ class ThermalControllerCore:
         return self._output()
 
     def _flight_law(self, x: Inputs, why: str) -> None:
+        if self.cfg.passive:
+            if self.state != FLIGHT_CLOSED:
+                self._go(FLIGHT_CLOSED, f'{why}: passive configuration, lid held closed')
+            return
         if x.attitude_rad is None or self.temp_k is None:
             return
         self.law_open, self.cold_hold = decide(self.law, self.law_open if self.state == OPEN else False,

@@ -50,7 +50,8 @@ class ThermalControllerNode(Node):
                 settle_s=param(self, 'settle_s', 3.0, 0.0, None, lo_open=True),
                 max_push_s=param(self, 'max_push_s', 30.0, 0.0, None, lo_open=True),
                 lid_torque_nm=param(self, 'lid_torque_nm', 5e-3, 0.0, None, lo_open=True),
-                lid_rate_radps=param(self, 'lid_rate_radps', 1.0, 0.0, None, lo_open=True)))
+                lid_rate_radps=param(self, 'lid_rate_radps', 1.0, 0.0, None, lo_open=True),
+                passive=param(self, 'passive', False)))
         except ValueError as err:
             raise ParameterError(str(err)) from err
         reliable = param(self, 'reliable_sensors', True)
