@@ -1,36 +1,12 @@
-"""Build the four-node graph in one process (for the node-system tests and the bench)."""
+"""Build the four-node graph in one process (for the node-system tests)."""
 from __future__ import annotations
 
-from pathlib import Path
-
-import yaml
-from rclpy.parameter import Parameter
-
-from deprover_control.nodes.attitude_estimator import AttitudeEstimatorNode
-from deprover_control.nodes.motor_driver import MotorDriverNode
-from deprover_control.nodes.thermal_controller import ThermalControllerNode
-from deprover_sim.nodes.plant import PlantNode
-
-SRC = Path(__file__).resolve().parents[1] / 'ros2_ws' / 'src'
-CONFIGS = {
-    'plant': (PlantNode, SRC / 'deprover_sim/config/plant.yaml'),
-    'attitude_estimator': (AttitudeEstimatorNode, SRC / 'deprover_control/config/attitude_estimator.yaml'),
-    'thermal_controller': (ThermalControllerNode, SRC / 'deprover_control/config/thermal_controller.yaml'),
-    'motor_driver': (MotorDriverNode, SRC / 'deprover_control/config/motor_driver.yaml'),
-}
-
-
-def yaml_params(name: str) -> dict:
-    """The ros__parameters of one node's shipped YAML."""
-    return dict(yaml.safe_load(CONFIGS[name][1].read_text())[name]['ros__parameters'])
+from deprover_sim.system.graph import make_node as _make_node
+from deprover_sim.system.graph import yaml_params  # noqa: F401  (re-exported for the tests)
 
 
 def make_node(harness, name: str, **overrides):
-    cls, _ = CONFIGS[name]
-    params = yaml_params(name)
-    params.update(overrides)
-    node = cls(context=harness.context, parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
-    return harness.add_node(node)
+    return harness.add_node(_make_node(harness.context, name, **overrides))
 
 
 def make_graph(harness, plant=None, estimator=None, controller=None, driver=None) -> dict:

@@ -7,47 +7,17 @@ context shut down, domain released.
 """
 from __future__ import annotations
 
-import fcntl
 import os
 import threading
 import time
 from collections.abc import Callable
-from pathlib import Path
 
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
-DOMAIN_LOCK_DIR = Path(os.environ.get('DEPROVER_DOMAIN_LOCK_DIR', '/tmp/deprover-ros-domains'))
-# Fast DDS computes ports from the domain id; ids up to 101 are valid on every platform.
-DOMAIN_IDS = range(1, 102)
-
-
-class DomainLease:
-    """An exclusive ROS domain id for this process, held until `release()`."""
-
-    def __init__(self) -> None:
-        DOMAIN_LOCK_DIR.mkdir(parents=True, exist_ok=True)
-        start = (os.getpid() * 7 + int(time.monotonic_ns() // 1000)) % len(DOMAIN_IDS)
-        for i in range(len(DOMAIN_IDS)):
-            domain = DOMAIN_IDS[(start + i) % len(DOMAIN_IDS)]
-            fd = os.open(DOMAIN_LOCK_DIR / f'{domain}.lock', os.O_CREAT | os.O_RDWR, 0o666)
-            try:
-                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                os.close(fd)
-                continue
-            self.domain_id = domain
-            self._fd = fd
-            return
-        raise RuntimeError(f'no free ROS domain id in {DOMAIN_IDS} (locks in {DOMAIN_LOCK_DIR})')
-
-    def release(self) -> None:
-        if self._fd >= 0:
-            fcntl.flock(self._fd, fcntl.LOCK_UN)
-            os.close(self._fd)
-            self._fd = -1
+from deprover_sim.system.domain import DomainLease  # noqa: E402  (one implementation)
 
 
 class RosHarness:

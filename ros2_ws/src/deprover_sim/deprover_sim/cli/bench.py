@@ -59,7 +59,18 @@ def bench_thermal(repeat: int) -> dict:
             'thermal_map_designs': int(MAP_LE_M.size * MAP_QR_W.size)}
 
 
-SECTIONS: dict[str, Callable[[int], dict]] = {'hop': bench_hop, 'thermal': bench_thermal}
+def bench_graph(repeat: int) -> dict:
+    from deprover_sim.system.bench_graph import graph_rtf_inprocess, graph_rtf_multiprocess, ring_roundtrips_per_s
+    ring = ring_roundtrips_per_s()
+    inproc = graph_rtf_inprocess()
+    multi = graph_rtf_multiprocess()
+    return {'ring_roundtrips_per_s': ring, 'graph_rtf_inprocess': inproc, 'graph_rtf_multiprocess': multi,
+            'graph_control_rate_hz': 50.0,
+            'graph_ticks_per_s_multiprocess': multi * 50.0,
+            'graph_tick_vs_ring_roundtrip_ratio': ring / (multi * 50.0) if multi > 0 else None}
+
+
+SECTIONS: dict[str, Callable[[int], dict]] = {'hop': bench_hop, 'thermal': bench_thermal, 'graph': bench_graph}
 
 LABELS = {
     'hop_wall_s': 'nominal hop, start to first touchdown [s]',
@@ -74,6 +85,10 @@ LABELS = {
     'thermal_history_passive_wall_s': '  passive [s]',
     'thermal_history_deployment_wall_s': '  deployment [s]',
     'thermal_map_wall_s': 'thermal-map, 99 designs x 2 models, 3 h [s]',
+    'ring_roundtrips_per_s': 'bare 4-node ring, one process [round trips/s]',
+    'graph_rtf_inprocess': '4-node lockstep graph at 50 Hz, one process [x real time]',
+    'graph_rtf_multiprocess': '4-node lockstep graph at 50 Hz, 4 processes [x real time]',
+    'graph_tick_vs_ring_roundtrip_ratio': '  ring round trips per graph tick (ratio)',
 }
 
 

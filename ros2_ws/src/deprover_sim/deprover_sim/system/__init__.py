@@ -1,0 +1,1 @@
+"""Running the node system: domain leases, in-process graphs, processes (used by tools and tests)."""
