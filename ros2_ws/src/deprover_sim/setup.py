@@ -23,6 +23,7 @@ setup(
         'console_scripts': [
             'deprover = deprover_sim.cli.main:main',
             'plant = deprover_sim.nodes.plant:main',
+            'bag_recorder = deprover_sim.nodes.bag_recorder:main',
         ],
     },
 )

@@ -120,6 +120,7 @@ class ThermalControllerCore:
         self.temp_k: float | None = None
         self.temp_ns: int | None = None
         self.attitude_ns: int | None = None
+        self.first_ns: int | None = None
         self.now_ns = 0
         self.hop_torque = 0.0
         self.hop_start_ns = 0
@@ -234,12 +235,19 @@ class ThermalControllerCore:
     # ------------------------------------------------------------------ faults
     def _fault(self, now_ns: int) -> str | None:
         c = self.cfg
-        if self.attitude_ns is None or (now_ns - self.attitude_ns) * 1e-9 > c.attitude_stale_s:
-            age = 'never received' if self.attitude_ns is None else f'{(now_ns - self.attitude_ns) * 1e-9:.2f} s old'
+        if self.first_ns is None:
+            self.first_ns = now_ns
+        # an input never received counts as stale once its limit has passed since start
+        att_ns = self.first_ns if self.attitude_ns is None else self.attitude_ns
+        if (now_ns - att_ns) * 1e-9 > c.attitude_stale_s:
+            age = 'never received' if self.attitude_ns is None else f'{(now_ns - att_ns) * 1e-9:.2f} s old'
             return f'attitude estimate stale ({age}, limit {c.attitude_stale_s} s)'
-        if self.temp_ns is None or (now_ns - self.temp_ns) * 1e-9 > c.temperature_stale_s:
+        temp_ns = self.first_ns if self.temp_ns is None else self.temp_ns
+        if (now_ns - temp_ns) * 1e-9 > c.temperature_stale_s:
             return f'temperature stale (limit {c.temperature_stale_s} s)'
         t = self.temp_k
+        if t is None:
+            return None
         lo, hi = c.sensor_temp_range_k
         if t is None or not math.isfinite(t) or not lo <= t <= hi:
             return f'temperature sensor out of range ({t!r} K, valid {lo:g}..{hi:g} K)'

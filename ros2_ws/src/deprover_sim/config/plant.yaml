@@ -6,6 +6,7 @@ plant:
     lockstep_timeout_s: 1.0        # wall time to wait for the tick's /motor/pwm
     max_sim_time_s: 0.0            # stop after this sim time [s]; 0 = run until stopped
     start_delay_s: 0.0             # wall time before the first tick [s]
+    wait_for_peers: false          # start ticking once the estimator, controller and driver are there
     reliable_sensors: true         # lockstep: every tick's samples must arrive
     seed: 1
     # rover (Table 2)
@@ -30,6 +31,7 @@ plant:
     sun_rate_hz: 10.0
     temperature_rate_hz: 1.0
     truth_rate_hz: 50.0
+    clock_every_ticks: 1           # publish /clock every N ticks (timers need >= 10 Hz of sim time)
     gyro_noise_std: 0.0001         # rad/s
     gyro_bias: 0.0002              # rad/s
     accel_noise_std: 0.00002       # m/s^2

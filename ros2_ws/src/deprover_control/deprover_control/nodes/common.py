@@ -74,6 +74,10 @@ class Health:
     """Events and a diagnostics heartbeat for one node."""
 
     def __init__(self, node: Node, period_s: float = 1.0, clock=None) -> None:
+        # the heartbeat is about the process being alive: it beats on the wall clock, also
+        # before sim time starts; its stamps are the node's (sim) time
+        from rclpy.clock import Clock, ClockType
+        clock = clock or Clock(clock_type=ClockType.STEADY_TIME)
         self.node = node
         self.events = node.create_publisher(Event, '/events', EVENT_QOS)
         self.diag = node.create_publisher(DiagnosticArray, '/diagnostics', COMMAND_QOS)

@@ -17,18 +17,38 @@ Register = Callable[[argparse._SubParsersAction], None]
 
 def _register_mission(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser('mission', help='run the full mission (orchestrator, bag, summary)')
-    p.add_argument('--config')
-    p.add_argument('--out')
-    p.add_argument('--hops', type=int)
-    p.add_argument('--duration', type=float)
-    p.add_argument('--realtime', action='store_true')
-    p.set_defaults(func=_mission_not_implemented)
+    p.add_argument('--config', help='mission YAML (default: share/deprover_sim/config/mission.yaml)')
+    p.add_argument('--out', help='output folder (default: out/mission-<date>-<time>)')
+    p.add_argument('--hops', type=int, help='number of Hop goals (overrides the YAML)')
+    p.add_argument('--duration', type=float, help='sim-time limit [s] (overrides the YAML)')
+    p.add_argument('--realtime', action='store_true', help='pace the plant to the wall clock')
+    p.set_defaults(func=_mission)
+    p = sub.add_parser('analyze', help='recompute the mission figures from a bag (no ROS runtime)')
+    p.add_argument('bag')
+    p.add_argument('--json', action='store_true')
+    p.add_argument('--plots', metavar='DIR', help='write the mission plots here')
+    p.set_defaults(func=_analyze)
 
 
-def _mission_not_implemented(args: argparse.Namespace) -> int:
-    print('deprover mission: not implemented yet (the orchestrator lands with the mission '
-          'issue); nothing was run.', file=sys.stderr)
-    return 3
+def _mission(args: argparse.Namespace) -> int:
+    from deprover_sim.mission.orchestrator import run
+    return run(args.config, args.out, args.hops, args.duration, args.realtime)
+
+
+def _analyze(args: argparse.Namespace) -> int:
+    import json
+    from pathlib import Path
+
+    from deprover_sim.mission.analysis import analyze, format_summary, plot
+    from deprover_sim.mission.bag import BagError
+    try:
+        summary = analyze(Path(args.bag))
+        if args.plots:
+            summary['plots'] = plot(Path(args.bag), Path(args.plots))
+    except BagError as err:
+        raise UsageError(str(err)) from None
+    print(json.dumps(summary, indent=2, default=float) if args.json else format_summary(summary))
+    return 0
 
 
 def _registrars() -> list[Register]:

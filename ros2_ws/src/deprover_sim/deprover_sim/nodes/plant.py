@@ -46,6 +46,7 @@ class PlantNode(Node):
         self.temp_every = max(1, round(rate / param(self, 'temperature_rate_hz', 1.0, 0.01, 1000.0)))
         self.truth_every = max(1, round(rate / param(self, 'truth_rate_hz', 50.0, 0.01, 1000.0)))
         self.nan_imu_tick = param(self, 'inject_nan_imu_tick', -1, -1, None)
+        self.clock_every = param(self, 'clock_every_ticks', 1, 1, 1000)
         try:
             geometry = uniform_rover(param(self, 'mass_kg', 1.2, 0, None, lo_open=True),
                                      param(self, 'width_m', 0.12, 0, None, lo_open=True),
@@ -82,9 +83,9 @@ class PlantNode(Node):
         self.temp_pub = self.create_publisher(Temperature, '/temperature', sq)
         self.contact_pub = self.create_publisher(ContactSwitches, '/contact_switches', sq)
         self.truth_pub = self.create_publisher(RoverState, '/truth/rover_state', STATE_QOS)
-        self.create_subscription(MotorPwm, '/motor/pwm', self.on_pwm, COMMAND_QOS)
+        self.pwm_sub = self.create_subscription(MotorPwm, '/motor/pwm', self.on_pwm, COMMAND_QOS)
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
-        self.health = Health(self, period_s=0.0)
+        self.health = Health(self)
         self.health.stamp_fn = lambda: self.core.t_ns
         self.duty, self.enable = 0.0, False
         self.tick = 0
@@ -94,6 +95,7 @@ class PlantNode(Node):
         self.finished = False
         self.started = False
         self.start_delay_s = param(self, 'start_delay_s', 0.0, 0.0, 3600.0)
+        self.wait_for_peers = param(self, 'wait_for_peers', False)
         self.created = time.monotonic()
         if self.mode == 'lockstep':
             self.create_timer(0.005, self.on_wall_lockstep, clock=self.wall)
@@ -105,7 +107,11 @@ class PlantNode(Node):
         if self.finished:
             return
         if not self.started:
-            if time.monotonic() - self.created >= self.start_delay_s:
+            peers = (not self.wait_for_peers or (self.pwm_sub.get_publisher_count() >= 1
+                                                 and self.imu_pub.get_subscription_count() >= 1
+                                                 and self.joint_pub.get_subscription_count() >= 3
+                                                 and self.temp_pub.get_subscription_count() >= 1))
+            if peers and time.monotonic() - self.created >= self.start_delay_s:
                 self.started = True
                 self.publish_tick()
             return
@@ -141,7 +147,8 @@ class PlantNode(Node):
     def publish_tick(self, final: bool = False) -> None:
         c, t_ns = self.core, self.core.t_ns
         stamp = to_stamp(t_ns)
-        self.clock_pub.publish(ClockMsg(clock=stamp))
+        if self.tick % self.clock_every == 0 or final:
+            self.clock_pub.publish(ClockMsg(clock=stamp))
         gyro, (ax, az) = c.imu()
         if self.tick == self.nan_imu_tick:
             gyro = math.nan
@@ -169,9 +176,7 @@ class PlantNode(Node):
             self.temp_pub.publish(temp)
         if self.tick % self.truth_every == 0 or final:
             self.truth_pub.publish(self.truth_msg())
-        if self.tick % max(1, round(NS / self.dt_ns)) == 0:
-            self.health.values = {'sim_time_s': f'{t_ns / NS:.2f}', 'missed_ticks': str(self.missed)}
-            self.health.beat()
+        self.health.values = {'sim_time_s': f'{t_ns / NS:.2f}', 'missed_ticks': str(self.missed)}
         if self.mode == 'lockstep' and not final:
             self.awaiting = t_ns
             self.wait_start = time.monotonic()

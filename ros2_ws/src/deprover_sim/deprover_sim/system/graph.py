@@ -12,6 +12,7 @@ NODES = {  # name -> (package, executable)
     'attitude_estimator': ('deprover_control', 'attitude_estimator'),
     'thermal_controller': ('deprover_control', 'thermal_controller'),
     'motor_driver': ('deprover_control', 'motor_driver'),
+    'bag_recorder': ('deprover_sim', 'bag_recorder'),
 }
 
 

@@ -1,0 +1,152 @@
+"""rosbag2 bags (MCAP storage, metadata version 9) of the deprover system, with rosbags.
+
+The typestore is ROS 2 Jazzy's plus deprover_msgs, read from the installed .msg/.srv/.action
+files, so every connection carries its full message definition: other ROS 2 tools read the bag
+with no project code. Writing fails closed: an existing bag is never overwritten.
+"""
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+# topic -> (ROS type, kind) ; kind picks the subscription QoS
+TOPICS: dict[str, tuple[str, str]] = {
+    '/clock': ('rosgraph_msgs/msg/Clock', 'command'),
+    '/truth/rover_state': ('deprover_msgs/msg/RoverState', 'state'),
+    '/imu': ('sensor_msgs/msg/Imu', 'sensor'),
+    '/sun_sensor': ('deprover_msgs/msg/SunSensor', 'sensor'),
+    '/joint_states': ('sensor_msgs/msg/JointState', 'sensor'),
+    '/temperature': ('sensor_msgs/msg/Temperature', 'sensor'),
+    '/contact_switches': ('deprover_msgs/msg/ContactSwitches', 'sensor'),
+    '/attitude': ('deprover_msgs/msg/AttitudeEstimate', 'state'),
+    '/controller/state': ('deprover_msgs/msg/ControllerState', 'state'),
+    '/deployment_cmd': ('deprover_msgs/msg/DeploymentCommand', 'command'),
+    '/motor/pwm': ('deprover_msgs/msg/MotorPwm', 'command'),
+    '/events': ('deprover_msgs/msg/Event', 'event'),
+    '/diagnostics': ('diagnostic_msgs/msg/DiagnosticArray', 'command'),
+    '/hop/_action/feedback': ('deprover_msgs/action/Hop_FeedbackMessage', 'command'),
+    '/hop/_action/status': ('action_msgs/msg/GoalStatusArray', 'status'),
+}
+
+
+class BagError(RuntimeError):
+    """A bag cannot be written or read: the message names the path and the problem."""
+
+
+def _msgs_share() -> Path:
+    from ament_index_python.packages import get_package_share_directory
+    return Path(get_package_share_directory('deprover_msgs'))
+
+
+def _strip(text: str) -> str:
+    return '\n'.join(line.split('#', 1)[0].rstrip() for line in text.splitlines())
+
+
+def project_types(share: Path | None = None) -> dict:
+    """rosbags type definitions of every deprover_msgs message, service part and action part."""
+    share = share or _msgs_share()
+    types: dict = {}
+    for path in sorted((share / 'msg').glob('*.msg')):
+        types.update(get_types_from_msg(_strip(path.read_text()), f'deprover_msgs/msg/{path.stem}'))
+    for path in sorted((share / 'action').glob('*.action')):
+        goal, result, feedback = re.split(r'^---\s*$', path.read_text(), flags=re.M)
+        name = f'deprover_msgs/action/{path.stem}'
+        types.update(get_types_from_msg(_strip(goal), f'{name}_Goal'))
+        types.update(get_types_from_msg(_strip(result), f'{name}_Result'))
+        types.update(get_types_from_msg(_strip(feedback), f'{name}_Feedback'))
+        types.update(get_types_from_msg(f'unique_identifier_msgs/UUID goal_id\n{name}_Feedback feedback',
+                                        f'{name}_FeedbackMessage'))
+    return types
+
+
+def project_typestore(share: Path | None = None):
+    """Jazzy's typestore with the deprover types registered."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    store.register(project_types(share))
+    return store
+
+
+def _fields_text(store, msgtype: str) -> tuple[str, list[str]]:
+    """ros2msg text of one type's fields, and the complex types it uses."""
+    from rosbags.typesys.store import Nodetype
+    consts, fields = store.fielddefs[msgtype]
+    lines = [f'{ctype} {cname}={cval}' for cname, ctype, cval in consts]
+    nested = []
+
+    def spell(desc) -> str:
+        kind, rest = desc
+        if kind == Nodetype.BASE:
+            name, size = rest
+            return name if not size else f'{name}<={size}'
+        if kind == Nodetype.NAME:
+            nested.append(rest)
+            return rest.replace('/msg/', '/')
+        inner, size = rest
+        base = spell(inner)
+        if kind == Nodetype.ARRAY:
+            return f'{base}[{size}]'
+        return f'{base}[<={size}]' if size else f'{base}[]'
+    for fname, desc in fields:
+        lines.append(f'{spell(desc)} {fname}')
+    return '\n'.join(lines), nested
+
+
+def action_msgdef(store, msgtype: str) -> str:
+    """The ros2msg definition (with MSG: blocks for nested types) of an action part type."""
+    text, nested = _fields_text(store, msgtype)
+    parts, seen = [text], set()
+    while nested:
+        sub = nested.pop(0)
+        if sub in seen:
+            continue
+        seen.add(sub)
+        sub_text, more = _fields_text(store, sub)
+        nested.extend(more)
+        parts.append('=' * 80 + f'\nMSG: {sub.replace("/msg/", "/")}\n{sub_text}')
+    return '\n'.join(parts)
+
+
+@dataclass
+class TopicCount:
+    topic: str
+    msgtype: str
+    count: int = 0
+
+
+class BagWriter:
+    """Open a new MCAP bag; `write(topic, t_ns, cdr_bytes)`; `close()` (idempotent)."""
+
+    def __init__(self, path: Path, topics: dict[str, tuple[str, str]] = TOPICS, typestore=None) -> None:
+        self.path = Path(path)
+        if self.path.exists():
+            raise BagError(f'{self.path} exists: refusing to overwrite a bag (choose another --out)')
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        store = typestore or project_typestore()
+        self.writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
+        self.writer.open()
+        self.connections = {}
+        self.counts: dict[str, TopicCount] = {}
+        for topic, (msgtype, _) in topics.items():
+            if '/action/' in msgtype:
+                # rosbags writes definitions of /msg/ types only; an action part's is spelled out
+                self.connections[topic] = self.writer.add_connection(
+                    topic, msgtype, msgdef=action_msgdef(store, msgtype), rihs01=store.hash_rihs01(msgtype))
+            else:
+                self.connections[topic] = self.writer.add_connection(topic, msgtype, typestore=store)
+            self.counts[topic] = TopicCount(topic, msgtype)
+        self.closed = False
+
+    def write(self, topic: str, t_ns: int, data: bytes) -> None:
+        if self.closed:
+            return
+        self.writer.write(self.connections[topic], int(t_ns), data)
+        self.counts[topic].count += 1
+
+    def close(self) -> None:
+        if not self.closed:
+            self.closed = True
+            self.writer.close()

@@ -1,0 +1,125 @@
+"""The orchestrator's live link to the running graph (rclpy, its own context and domain)."""
+from __future__ import annotations
+
+import math
+import os
+import time
+
+import rclpy
+from rclpy.action import ActionClient
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+
+from deprover_control.nodes.common import COMMAND_QOS, STATE_QOS
+from deprover_msgs.action import Hop
+from deprover_msgs.msg import ControllerState, RoverState
+from deprover_msgs.srv import Command
+
+STATE_NAMES = {0: 'CLOSED', 1: 'HOP', 2: 'OPEN', 3: 'CLOSE_BEFORE_LANDING', 4: 'SAFE', 5: 'FLIGHT_CLOSED'}
+
+
+class LiveLink:
+    def __init__(self, domain_id: int) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rosgraph_msgs.msg import Clock
+        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+        self.context = Context()
+        rclpy.init(args=[], context=self.context, domain_id=domain_id)
+        self.node = Node('mission_orchestrator', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.beats: dict[str, float] = {}
+        self._state: ControllerState | None = None
+        self._truth: RoverState | None = None
+        self._clock_ns = 0
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, COMMAND_QOS)
+        self.node.create_subscription(ControllerState, '/controller/state', self._on_state, STATE_QOS)
+        self.node.create_subscription(RoverState, '/truth/rover_state', self._on_truth, STATE_QOS)
+        self.node.create_subscription(Clock, '/clock', self._on_clock, 10)
+        self.hop = ActionClient(self.node, Hop, '/hop')
+        self.cmd = self.node.create_client(Command, '/controller/command')
+        self._result_future = None
+
+    def _on_diag(self, msg) -> None:
+        now = time.monotonic()
+        for st in msg.status:
+            self.beats[st.name] = now
+
+    def _on_state(self, msg) -> None:
+        self._state = msg
+
+    def _on_truth(self, msg) -> None:
+        self._truth = msg
+
+    def _on_clock(self, msg) -> None:
+        self._clock_ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
+
+    def spin(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=max(0.0, min(0.02, end - time.monotonic())))
+
+    # ------------------------------------------------------------ liveness
+    def missing(self, names) -> list[str]:
+        out = [n for n in names if n not in self.beats]
+        if not self.hop.server_is_ready():
+            out.append('thermal_controller (/hop action server)')
+        if self.node.count_publishers('/motor/pwm') < 1 or self.node.count_subscribers('/imu') < 2:
+            out.append('topic matching (/motor/pwm, /imu)')
+        if self._state is None:
+            out.append('thermal_controller (/controller/state)')
+        return out
+
+    def stale_heartbeats(self, timeout_s: float) -> list[str]:
+        now = time.monotonic()
+        return [n for n, t in self.beats.items() if now - t > timeout_s and n != 'mission_orchestrator']
+
+    # ------------------------------------------------------------ status
+    def state(self) -> int | None:
+        return None if self._state is None else self._state.state
+
+    def state_name(self) -> str:
+        return STATE_NAMES.get(self.state(), '?')
+
+    def com_x(self) -> float:
+        return self._truth.com_x_m if self._truth else 0.0
+
+    def temperature_c(self) -> float:
+        return self._truth.temperature_k - 273.15 if self._truth else math.nan
+
+    def sim_time_s(self) -> float:
+        return self._clock_ns * 1e-9
+
+    # ------------------------------------------------------------ commands
+    def send_hop(self, torque_nm: float) -> tuple[bool, str]:
+        future = self.hop.send_goal_async(Hop.Goal(mode=Hop.Goal.MODE_TORQUE, torque_nm=float(torque_nm)))
+        deadline = time.monotonic() + 10.0
+        while not future.done() and time.monotonic() < deadline:
+            self.spin(0.02)
+        if not future.done():
+            return False, 'no goal response within 10 s'
+        handle = future.result()
+        if not handle.accepted:
+            return False, 'rejected by the controller (see /events)'
+        self._result_future = handle.get_result_async()
+        return True, 'accepted'
+
+    def hop_done(self) -> bool:
+        return self._result_future is not None and self._result_future.done()
+
+    def hop_result(self):
+        return self._result_future.result().result
+
+    def command_safe(self) -> None:
+        if not self.cmd.service_is_ready():
+            return
+        future = self.cmd.call_async(Command.Request(opcode=Command.Request.SAFE))
+        deadline = time.monotonic() + 2.0
+        while not future.done() and time.monotonic() < deadline:
+            self.spin(0.02)
+
+    def close(self) -> None:
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        self.context.try_shutdown()

@@ -1,0 +1,311 @@
+"""The mission orchestrator: nodes as processes, liveness, the hop scenario, the summary.
+
+Starts plant, attitude_estimator, thermal_controller, motor_driver and bag_recorder, each with
+`ros2 run` and its parameter file, on a ROS domain of its own. Waits until every node is alive
+(a diagnostics heartbeat from each, the action server ready, /motor/pwm and /imu matched),
+then sends the scenario's Hop goals one after the other while printing progress. It watches the
+processes and heartbeats: if one dies or goes silent it commands SAFE, names the node, and ends
+with exit 1. On success, failure or Ctrl-C it stops every process it started (recorder last, so
+the bag closes with everything), analyses the bag and prints the summary.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+from deprover_sim.errors import UsageError
+from deprover_sim.system.graph import NODES, config_path, start_process
+
+NODE_NAMES = ('plant', 'attitude_estimator', 'thermal_controller', 'motor_driver', 'bag_recorder')
+MISSION_KEYS = {
+    'name': str, 'hops': int, 'target_distance_m': float, 'hop_torque_nm': float, 'duration_s': float,
+    'realtime': bool, 'heartbeat_timeout_s': float, 'startup_timeout_s': float, 'hop_timeout_s': float,
+    'node_overrides': dict,
+}
+
+
+@dataclass
+class MissionConfig:
+    name: str = 'daytime-traverse'
+    hops: int = 3
+    target_distance_m: float = 0.0
+    hop_torque_nm: float = 1e-3
+    duration_s: float = 400.0
+    realtime: bool = False
+    heartbeat_timeout_s: float = 5.0
+    startup_timeout_s: float = 60.0
+    hop_timeout_s: float = 600.0
+    node_overrides: dict = field(default_factory=dict)
+
+
+def default_mission_file() -> Path:
+    from ament_index_python.packages import get_package_share_directory
+    return Path(get_package_share_directory('deprover_sim')) / 'config' / 'mission.yaml'
+
+
+def load_mission(path: Path | None) -> MissionConfig:
+    """Read and validate a mission YAML; UsageError names the file, key and problem."""
+    path = Path(path) if path else default_mission_file()
+    if not path.is_file():
+        raise UsageError(f'mission file {path} does not exist')
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as err:
+        mark = getattr(err, 'problem_mark', None)
+        where = f' at line {mark.line + 1}, column {mark.column + 1}' if mark else ''
+        raise UsageError(f'mission file {path} is not valid YAML{where}: {getattr(err, "problem", err)}') from None
+    if not isinstance(doc, dict) or set(doc) != {'mission'} or not isinstance(doc['mission'], dict):
+        raise UsageError(f'mission file {path}: expected one top-level key "mission" holding a mapping')
+    m = doc['mission']
+    cfg = MissionConfig()
+    for key, value in m.items():
+        if key not in MISSION_KEYS:
+            raise UsageError(f'mission file {path}: unknown key "{key}" (allowed: {", ".join(sorted(MISSION_KEYS))})')
+        want = MISSION_KEYS[key]
+        if want is float and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        if not isinstance(value, want) or (want is int and isinstance(value, bool)):
+            raise UsageError(f'mission file {path}: "{key}" = {value!r} must be of type {want.__name__}')
+        setattr(cfg, key, value)
+    _validate(cfg, path)
+    return cfg
+
+
+def _validate(cfg: MissionConfig, path) -> None:
+    checks = [('hops', 1 <= cfg.hops <= 1000, '[1, 1000]'),
+              ('hop_torque_nm', 0 < cfg.hop_torque_nm <= 0.1, '(0, 0.1] N m'),
+              ('duration_s', 0 < cfg.duration_s <= 1e6, '(0, 1e6] s'),
+              ('target_distance_m', 0 <= cfg.target_distance_m < 1e6, '[0, 1e6) m (0: no target)'),
+              ('heartbeat_timeout_s', 0 < cfg.heartbeat_timeout_s <= 600, '(0, 600] s'),
+              ('startup_timeout_s', 0 < cfg.startup_timeout_s <= 600, '(0, 600] s'),
+              ('hop_timeout_s', 0 < cfg.hop_timeout_s <= 1e5, '(0, 1e5] s')]
+    for key, ok, rng in checks:
+        value = getattr(cfg, key)
+        if not ok or (isinstance(value, float) and not math.isfinite(value)):
+            raise UsageError(f'mission file {path}: "{key}" = {value!r} is outside the allowed range {rng}')
+    for node, over in cfg.node_overrides.items():
+        if node not in NODE_NAMES or not isinstance(over, dict):
+            raise UsageError(f'mission file {path}: node_overrides.{node} is not one of {", ".join(NODE_NAMES)} '
+                             f'with a mapping of parameters')
+
+
+class Stop(Exception):
+    """The mission ends early: `code` is the exit status, `why` the reason."""
+
+    def __init__(self, code: int, why: str) -> None:
+        super().__init__(why)
+        self.code, self.why = code, why
+
+
+class Mission:
+    def __init__(self, cfg: MissionConfig, out_dir: Path, printer=print) -> None:
+        self.cfg = cfg
+        self.out = Path(out_dir)
+        self.bag = self.out / 'bag'
+        self.say = printer
+        self.procs: dict[str, subprocess.Popen] = {}
+        self.logs: dict[str, object] = {}
+        self.interrupted = False
+        self.failed_node: str | None = None
+
+    # ---------------------------------------------------------------- processes
+    def _start(self, domain: int) -> None:
+        (self.out / 'logs').mkdir(parents=True, exist_ok=True)
+        for name in NODE_NAMES:
+            over = dict(self.cfg.node_overrides.get(name, {}))
+            if name == 'plant':
+                over.setdefault('wait_for_peers', True)
+                over.setdefault('clock_mode', 'realtime' if self.cfg.realtime else 'lockstep')
+                over.setdefault('max_sim_time_s', float(self.cfg.duration_s))
+            if name == 'bag_recorder':
+                over['bag_path'] = str(self.bag)
+            self.logs[name] = open(self.out / 'logs' / f'{name}.log', 'w')
+            self.procs[name] = start_process(name, domain, over, self.logs[name], config_path(name))
+
+    def stop_all(self) -> None:
+        """SIGINT every process (recorder last), then SIGKILL what is left after 10 s."""
+        order = [n for n in NODE_NAMES if n != 'bag_recorder'] + ['bag_recorder']
+        for name in order:
+            p = self.procs.get(name)
+            if p is None or p.poll() is not None:
+                continue
+            if name == 'bag_recorder':      # the recorder last, once the others are gone
+                for other in order[:-1]:
+                    q = self.procs.get(other)
+                    if q is not None:
+                        try:
+                            q.wait(timeout=10)
+                        except subprocess.TimeoutExpired:
+                            pass
+            try:
+                os.killpg(p.pid, signal.SIGINT)
+            except ProcessLookupError:
+                continue
+        deadline = time.monotonic() + 10.0
+        for name in order:
+            p = self.procs.get(name)
+            if p is None:
+                continue
+            try:
+                p.wait(timeout=max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                try:
+                    os.killpg(p.pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+                p.wait(timeout=5)
+        for f in self.logs.values():
+            f.close()
+
+    # ---------------------------------------------------------------- the run
+    def run(self) -> tuple[int, dict | None]:
+        from deprover_sim.mission.live import LiveLink
+        from deprover_sim.system.domain import DomainLease
+        if self.bag.exists():
+            raise UsageError(f'{self.bag} exists: refusing to overwrite a recorded mission (choose another --out)')
+        self.out.mkdir(parents=True, exist_ok=True)
+        lease = DomainLease()
+        old_int = signal.signal(signal.SIGINT, self._on_sigint)
+        old_term = signal.signal(signal.SIGTERM, self._on_sigint)
+        code, why = 0, 'mission complete'
+        wall0 = time.monotonic()
+        link = None
+        try:
+            self._start(lease.domain_id)
+            link = LiveLink(lease.domain_id)
+            self._wait_alive(link)
+            self._scenario(link)
+        except Stop as stop:
+            code, why = stop.code, stop.why
+            if link is not None and code not in (0, 130):
+                link.command_safe()
+        finally:
+            wall = time.monotonic() - wall0
+            if link is not None:
+                sim_s = link.sim_time_s()
+                link.close()
+            else:
+                sim_s = 0.0
+            self.stop_all()
+            lease.release()
+            signal.signal(signal.SIGINT, old_int)
+            signal.signal(signal.SIGTERM, old_term)
+        self.say(f'[mission] {why}')
+        summary = None
+        if (self.bag / 'metadata.yaml').exists():
+            from deprover_sim.mission.analysis import analyze, format_summary, plot
+            summary = analyze(self.bag)
+            summary.update({'mission': self.cfg.name, 'exit_code': code, 'end_reason': why,
+                            'failed_node': self.failed_node, 'wall_time_s': wall,
+                            'real_time_factor': sim_s / wall if wall > 0 else None, 'bag': str(self.bag)})
+            summary['plots'] = plot(self.bag, self.out / 'plots')
+            (self.out / 'summary.json').write_text(json.dumps(summary, indent=2, default=float))
+            self.say(format_summary(summary))
+            self.say(f'[mission] bag {self.bag}, plots {self.out / "plots"}, summary {self.out / "summary.json"}')
+        return code, summary
+
+    def _on_sigint(self, signum, frame) -> None:
+        self.interrupted = True
+
+    def _check_nodes(self, link) -> None:
+        if self.interrupted:
+            raise Stop(130, 'interrupted (Ctrl-C): stopping every node')
+        for name, p in self.procs.items():
+            if p.poll() is not None:
+                self.failed_node = name
+                raise Stop(1, f'node {name} died (exit code {p.returncode}); commanded SAFE')
+        stale = link.stale_heartbeats(self.cfg.heartbeat_timeout_s)
+        if stale:
+            self.failed_node = stale[0]
+            raise Stop(1, f'node {stale[0]} stopped its heartbeat (> {self.cfg.heartbeat_timeout_s} s); commanded SAFE')
+
+    def _wait_alive(self, link) -> None:
+        deadline = time.monotonic() + self.cfg.startup_timeout_s
+        while True:
+            link.spin(0.05)
+            self._check_nodes_started(link)
+            missing = link.missing(NODE_NAMES)
+            if not missing:
+                self.say(f'[mission] all {len(NODE_NAMES)} nodes alive: heartbeats, action server, matched topics')
+                return
+            if time.monotonic() > deadline:
+                self.failed_node = missing[0]
+                raise Stop(1, f'startup: not alive after {self.cfg.startup_timeout_s} s: {", ".join(missing)}')
+
+    def _check_nodes_started(self, link) -> None:
+        if self.interrupted:
+            raise Stop(130, 'interrupted (Ctrl-C) during startup')
+        for name, p in self.procs.items():
+            if p.poll() is not None:
+                self.failed_node = name
+                raise Stop(1, f'node {name} exited during startup (code {p.returncode}); see {self.out}/logs/{name}.log')
+
+    def _scenario(self, link) -> None:
+        cfg = self.cfg
+        start_x = None
+        last_print = 0.0
+        for i in range(cfg.hops):
+            # wait for the controller to be CLOSED (landed and settled)
+            while link.state() != 0:
+                link.spin(0.05)
+                self._check_nodes(link)
+                self._sim_limit(link)
+            if start_x is None:
+                start_x = link.com_x()
+            ok, why = link.send_hop(cfg.hop_torque_nm)
+            if not ok:
+                raise Stop(1, f'hop {i + 1}: goal rejected ({why})')
+            self.say(f'[mission] hop {i + 1}/{cfg.hops}: goal accepted ({cfg.hop_torque_nm:g} N m)')
+            t_goal = time.monotonic()
+            while not link.hop_done():
+                link.spin(0.05)
+                self._check_nodes(link)
+                self._sim_limit(link)
+                if time.monotonic() - last_print > 2.0:
+                    last_print = time.monotonic()
+                    self.say(f'[mission] t = {link.sim_time_s():7.1f} s  hops {i}/{cfg.hops}  '
+                             f'T = {link.temperature_c():6.2f} degC  state {link.state_name()}')
+                if time.monotonic() - t_goal > cfg.hop_timeout_s:
+                    raise Stop(1, f'hop {i + 1}: no result within {cfg.hop_timeout_s} s of wall time')
+            res = link.hop_result()
+            self.say(f'[mission] hop {i + 1} done: success {res.success}, flight {res.flight_time_s:.2f} s, '
+                     f'{res.reason}')
+            if cfg.target_distance_m > 0 and abs(link.com_x() - start_x) >= cfg.target_distance_m:
+                raise Stop(0, f'target distance {cfg.target_distance_m:g} m reached after {i + 1} hops')
+        raise Stop(0, f'mission complete: {cfg.hops} hops')
+
+    def _sim_limit(self, link) -> None:
+        if link.sim_time_s() >= self.cfg.duration_s - 1e-6:
+            raise Stop(0, f'sim time limit {self.cfg.duration_s:g} s reached')
+
+
+def run(config: Path | None, out: Path | None, hops: int | None, duration: float | None, realtime: bool) -> int:
+    """`deprover mission`: returns the exit status."""
+    cfg = load_mission(config)
+    if hops is not None:
+        if not 1 <= hops <= 1000:
+            raise UsageError(f'--hops = {hops} is outside the allowed range [1, 1000]')
+        cfg.hops = hops
+    if duration is not None:
+        if not (math.isfinite(duration) and 0 < duration <= 1e6):
+            raise UsageError(f'--duration = {duration!r} s is outside the allowed range (0, 1e6]')
+        cfg.duration_s = duration
+    cfg.realtime = cfg.realtime or realtime
+    out = Path(out) if out else Path(os.environ.get('DEPROVER_ROOT', '.')) / 'out' / time.strftime('mission-%Y%m%d-%H%M%S')
+    print(f'[mission] {cfg.name}: {cfg.hops} hops of {cfg.hop_torque_nm:g} N m, up to {cfg.duration_s:g} s of sim '
+          f'time, {"real time" if cfg.realtime else "lockstep"}; output {out}', flush=True)
+    code, _ = Mission(cfg, out, printer=lambda s: print(s, flush=True)).run()
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(run(None, None, None, None, False))
