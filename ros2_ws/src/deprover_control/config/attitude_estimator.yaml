@@ -15,3 +15,4 @@ attitude_estimator:
     gyro_noise_std: 0.0001
     sun_noise_std_deg: 0.5
     debounce_ticks: 2
+    sun_rate_hz: 10.0              # as the plant's sun_rate_hz: the sun sample is part of those ticks

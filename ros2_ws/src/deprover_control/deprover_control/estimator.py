@@ -117,8 +117,9 @@ class AttitudeEstimatorCore:
         return True
 
     def step(self, stamp_ns: int, gyro_radps: float, accel_b: tuple[float, float], contacts: list[bool] | None,
-             hinge: tuple[float, float] | None) -> Estimate:
-        """Propagate to this tick with the IMU, fuse queued sun samples, update the phase."""
+             hinge: tuple[float, float] | None, sun: tuple[float, bool] | None = None) -> Estimate:
+        """Propagate to this tick with the IMU, fuse this tick's sun sample (and any queued
+        earlier ones), update the phase."""
         dt = 0.0 if self.last_ns is None else (stamp_ns - self.last_ns) * 1e-9
         self.last_ns = stamp_ns
         imu_ok = (_finite(gyro_radps, *accel_b) and abs(gyro_radps) <= self.cfg.max_gyro_radps
@@ -132,6 +133,8 @@ class AttitudeEstimatorCore:
             rate = (gyro_radps - self.x[1]) if imu_ok else self.rate
             self._predict(dt, rate)
             self.rate = rate
+        if sun is not None:
+            self.sun(stamp_ns - 1, *sun)
         for s_ns, angle in [s for s in self._pending_sun if s[0] < stamp_ns]:
             self._update_sun(angle)
         self._pending_sun = [s for s in self._pending_sun if s[0] >= stamp_ns]

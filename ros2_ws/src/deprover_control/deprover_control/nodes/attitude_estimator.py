@@ -47,13 +47,15 @@ class AttitudeEstimatorNode(Node):
         self.create_subscription(ContactSwitches, '/contact_switches', self.on_contact, qos)
         self.create_subscription(JointState, '/joint_states', self.on_joint, qos)
         self.create_subscription(SunSensor, '/sun_sensor', self.on_sun, qos)
-        self.ticks = TickAssembler(('imu', 'contact', 'joint'))
+        # the sun sensor is part of every tick whose stamp is a multiple of its period, so it is
+        # fused in the same tick whatever the order of arrival
+        sun_period_ns = int(round(1e9 / param(self, 'sun_rate_hz', 10.0, 0.0, 1000.0, lo_open=True)))
+        self.ticks = TickAssembler(('imu', 'contact', 'joint'),
+                                   extra_required=lambda s: ('sun',) if s % sun_period_ns == 0 else ())
         self.published = 0
 
     def on_sun(self, msg: SunSensor) -> None:
-        if not self.core.sun(to_ns(msg.header.stamp), msg.sun_angle_rad, msg.sun_visible):
-            self.health.event(3, f'sun sensor sample rejected (angle {msg.sun_angle_rad!r}); '
-                                 f'{self.core.rejected} rejected so far')
+        self._add('sun', msg)
 
     def on_imu(self, msg: Imu) -> None:
         self._add('imu', msg)
@@ -73,9 +75,11 @@ class AttitudeEstimatorNode(Node):
         gyro = imu.angular_velocity.y if imu is not None else math.nan
         accel = (imu.linear_acceleration.x, imu.linear_acceleration.z) if imu is not None else (math.nan, math.nan)
         contacts = list(contact.closed) if contact is not None else None
-        hinge = (joint.position[0], joint.velocity[0]) if joint is not None and joint.position and joint.velocity else None
+        hinge = (joint.position[0], joint.velocity[0]) if joint is not None and len(joint.position) and len(joint.velocity) else None
+        sun_msg = tick.inputs.get('sun')
+        sun = (sun_msg.sun_angle_rad, sun_msg.sun_visible) if sun_msg is not None else None
         before = self.core.rejected
-        est = self.core.step(tick.stamp_ns, gyro, accel, contacts, hinge)
+        est = self.core.step(tick.stamp_ns, gyro, accel, contacts, hinge, sun)
         if self.core.rejected > before:
             self.health.event(3, f'sensor sample rejected at t = {tick.stamp_ns * 1e-9:.3f} s (NaN or out of range); '
                                  f'{self.core.rejected} rejected so far')

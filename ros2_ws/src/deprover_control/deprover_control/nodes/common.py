@@ -112,7 +112,11 @@ class Health:
 
 def run_node(factory: Callable[[], Node], args=None) -> int:
     """The standard main(): init, build (parameter errors exit 2), spin, clean shutdown."""
+    import signal
     rclpy.init(args=args)
+    # SIGTERM ends the node like Ctrl-C (clean shutdown, files closed); set after init, which
+    # installs rclpy's own handlers
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
     node = None
     try:
         node = factory()

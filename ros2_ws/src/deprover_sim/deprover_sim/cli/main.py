@@ -28,6 +28,39 @@ def _register_mission(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--json', action='store_true')
     p.add_argument('--plots', metavar='DIR', help='write the mission plots here')
     p.set_defaults(func=_analyze)
+    p = sub.add_parser('replay', help='re-run a bag\'s sensor data through fresh onboard nodes; report differences')
+    p.add_argument('bag')
+    p.add_argument('--set', action='append', default=[], metavar='PARAM=VALUE',
+                   help='override a thermal_controller parameter, e.g. theta_th1_deg=80 (repeatable)')
+    p.add_argument('--json', action='store_true')
+    p.set_defaults(func=_replay)
+
+
+def _replay(args: argparse.Namespace) -> int:
+    """Exit 0 if the replay matches the recording, 1 if it differs."""
+    import json
+    from pathlib import Path
+
+    import yaml
+
+    from deprover_sim.mission.bag import BagError
+    from deprover_sim.mission.replay import format_report, replay
+    overrides = {}
+    for item in args.set:
+        key, sep, value = item.partition('=')
+        if not sep or not key:
+            raise UsageError(f'--set {item!r}: expected PARAM=VALUE')
+        overrides[key.strip()] = yaml.safe_load(value)
+    try:
+        report = replay(Path(args.bag), controller_overrides=overrides)
+    except BagError as err:
+        raise UsageError(str(err)) from None
+    except Exception as err:
+        if type(err).__name__ in ('ParameterError', 'ParameterNotDeclaredException', 'InvalidParameterTypeException'):
+            raise UsageError(f'--set: {err}') from None
+        raise
+    print(json.dumps(report, indent=2) if args.json else format_report(report))
+    return 1 if report['differs'] else 0
 
 
 def _mission(args: argparse.Namespace) -> int:

@@ -8,17 +8,18 @@ Parameter `bag_path` (required): the bag folder to create.
 """
 from __future__ import annotations
 
-import signal
 from pathlib import Path
 
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from deprover_control.nodes.common import COMMAND_QOS, EVENT_QOS, SENSOR_QOS, STATE_QOS, Health, ParameterError, run_node
+from deprover_control.nodes.common import EVENT_QOS, Health, ParameterError, param, run_node
 from deprover_sim.mission.bag import TOPICS, BagError, BagWriter
 
-STATUS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-QOS = {'sensor': SENSOR_QOS, 'state': STATE_QOS, 'command': COMMAND_QOS, 'event': EVENT_QOS, 'status': STATUS_QOS}
+# deep queues: the recorder must keep every message even when it falls a little behind
+DEEP_STATE_QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+DEEP_COMMAND_QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+QOS = {'state': DEEP_STATE_QOS, 'command': DEEP_COMMAND_QOS, 'event': EVENT_QOS, 'status': DEEP_STATE_QOS}
 
 
 def _msg_class(ros_type: str):
@@ -41,9 +42,14 @@ class BagRecorderNode(Node):
             self.bag = BagWriter(Path(path))
         except (BagError, OSError) as err:
             raise ParameterError(f'parameter bag_path = {path!r}: {err}') from err
+        # sensors: reliable like the lockstep system (nothing dropped), best effort otherwise
+        reliable = param(self, 'reliable_sensors', True)
+        sensor = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                            durability=DurabilityPolicy.VOLATILE)
+        qos = dict(QOS, sensor=sensor)
         self.health = Health(self)
         for topic, (ros_type, kind) in TOPICS.items():
-            self.create_subscription(_msg_class(ros_type), topic, self._writer(topic), QOS[kind], raw=True)
+            self.create_subscription(_msg_class(ros_type), topic, self._writer(topic), qos[kind], raw=True)
         self.get_logger().info(f'recording {len(TOPICS)} topics to {path}')
 
     def _writer(self, topic: str):
@@ -60,8 +66,7 @@ class BagRecorderNode(Node):
 
 
 def main(args=None) -> int:
-    signal.signal(signal.SIGTERM, signal.default_int_handler)   # SIGTERM closes the bag like Ctrl-C
-    return run_node(BagRecorderNode, args)
+    return run_node(BagRecorderNode, args)   # SIGINT and SIGTERM close the bag
 
 
 if __name__ == '__main__':

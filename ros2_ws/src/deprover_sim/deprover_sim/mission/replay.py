@@ -1,0 +1,171 @@
+"""Replay a recorded mission through a fresh attitude_estimator and thermal_controller.
+
+The recorded sensor topics are fed, in stamp order and with the lockstep rules of the live
+system, into freshly constructed estimator and controller *nodes* (their real callbacks, with
+their shipped parameters plus any overrides, in a private ROS context that is never spun; the
+publishers are captured). Hop goals and commands are re-applied between the same ticks as in
+the run (the controller stamps its events with the last tick it processed). The outputs are
+compared tick by tick with the recorded /attitude and /deployment_cmd: a regression check of
+the onboard software against a recorded run.
+"""
+from __future__ import annotations
+
+import math
+import os
+import re
+from collections import defaultdict
+from pathlib import Path
+
+from deprover_sim.mission.bag import BagError
+
+NS = 1_000_000_000
+GOAL_RE = re.compile(r'hop goal accepted: mode (\d+), torque ([-+0-9.eE]+|nan) N m, speed ([-+0-9.eE]+|nan) m/s')
+CMD_RE = re.compile(r'^command (\d+) \[([^\]]*)\]')
+
+
+def _stamp(msg) -> int:
+    return int(msg.header.stamp.sec) * NS + int(msg.header.stamp.nanosec)
+
+
+def _read(path: Path) -> dict[str, list]:
+    from rosbags.highlevel import AnyReader
+    if not (Path(path) / 'metadata.yaml').exists():
+        raise BagError(f'{path}: not a rosbag2 bag (no metadata.yaml)')
+    topics = ('/imu', '/contact_switches', '/joint_states', '/sun_sensor', '/temperature', '/attitude',
+              '/deployment_cmd', '/events')
+    out: dict[str, list] = {t: [] for t in topics}
+    try:
+        with AnyReader([Path(path)]) as reader:
+            conns = [c for c in reader.connections if c.topic in topics]
+            for conn, _, raw in reader.messages(connections=conns):
+                out[conn.topic].append(reader.deserialize(raw, conn.msgtype))
+    except Exception as err:
+        raise BagError(f'{path}: cannot read the bag ({type(err).__name__}: {err})') from err
+    return out
+
+
+def replay(path: Path, controller_overrides: dict | None = None, estimator_overrides: dict | None = None) -> dict:
+    """Re-run the bag's sensor data through fresh onboard nodes; report where they differ."""
+    import rclpy
+    from rclpy.context import Context
+
+    from deprover_msgs.action import Hop
+    from deprover_sim.system.domain import DomainLease
+    from deprover_sim.system.graph import make_node
+
+    data = _read(Path(path))
+    if not data['/imu']:
+        raise BagError(f'{path}: no /imu messages to replay')
+    by_stamp: dict[int, dict] = defaultdict(dict)
+    for topic, key in (('/imu', 'imu'), ('/contact_switches', 'contact'), ('/joint_states', 'joint'),
+                       ('/sun_sensor', 'sun')):
+        for m in data[topic]:
+            by_stamp[_stamp(m)][key] = m
+    temps = sorted(data['/temperature'], key=_stamp)
+    actions = []
+    for e in data['/events']:
+        if e.source != 'thermal_controller':
+            continue
+        g = GOAL_RE.search(e.text)
+        if g:
+            actions.append((_stamp(e), 'goal', (int(g.group(1)), float(g.group(2)), float(g.group(3)))))
+        c = CMD_RE.search(e.text)
+        if c:
+            args = [float(a) for a in c.group(2).split(',') if a.strip()]
+            actions.append((_stamp(e), 'command', (int(c.group(1)), args)))
+    actions.sort(key=lambda a: a[0])
+
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    lease = DomainLease()
+    context = Context()
+    rclpy.init(args=[], context=context, domain_id=lease.domain_id)
+    est = ctl = None
+    try:
+        est = make_node(context, 'attitude_estimator', **(estimator_overrides or {}))
+        ctl = make_node(context, 'thermal_controller', **(controller_overrides or {}))
+        estimates, commands = {}, {}
+        est.pub.publish = lambda m: (estimates.__setitem__(_stamp(m), m), ctl._add('attitude', m))
+        ctl.cmd_pub.publish = lambda m: commands.__setitem__(_stamp(m), m)
+        ctl.state_pub.publish = lambda m: None
+        for node in (est, ctl):
+            node.health.events.publish = lambda m: None
+            node.health.diag.publish = lambda m: None
+        i_temp = i_act = 0
+        incomplete = 0
+        for stamp in sorted(by_stamp):
+            tick = by_stamp[stamp]
+            if not {'imu', 'contact', 'joint'} <= set(tick):   # the recorder missed a sample
+                incomplete += 1
+                continue
+            while i_temp < len(temps) and _stamp(temps[i_temp]) <= stamp:
+                ctl.on_temperature(temps[i_temp])
+                i_temp += 1
+            for key in ('sun', 'imu', 'contact', 'joint'):
+                if key in tick:
+                    est._add(key, tick[key])
+            if 'joint' in tick:
+                ctl._add('joint', tick['joint'])
+            while i_act < len(actions) and actions[i_act][0] <= stamp:
+                _, kind, args = actions[i_act]
+                if kind == 'goal':
+                    ctl.on_goal(Hop.Goal(mode=args[0], torque_nm=args[1], target_speed_mps=args[2]))
+                else:
+                    ctl.core.service(args[0], args[1])
+                i_act += 1
+        report = _compare(data, estimates, commands, len(by_stamp), len(actions), controller_overrides or {})
+        report['incomplete_ticks_skipped'] = incomplete
+        return report
+    finally:
+        for node in (est, ctl):
+            if node is not None:
+                node.destroy_node()
+        context.try_shutdown()
+        lease.release()
+
+
+def _compare(data, estimates, commands, ticks, actions, overrides) -> dict:
+    rec_est = {_stamp(m): m for m in data['/attitude']}
+    rec_cmd = {_stamp(m): m for m in data['/deployment_cmd']}
+    att_diff, rate_diff, phase_diff = 0.0, 0.0, 0
+    first = None
+    for s, m in rec_est.items():
+        r = estimates.get(s)
+        if r is None:
+            continue
+        d = abs((r.attitude_rad - m.attitude_rad + math.pi) % (2 * math.pi) - math.pi)
+        att_diff = max(att_diff, d)
+        rate_diff = max(rate_diff, abs(r.rate_radps - m.rate_radps))
+        if r.phase != m.phase:
+            phase_diff += 1
+    cmd_diff = 0
+    for s, m in sorted(rec_cmd.items()):
+        r = commands.get(s)
+        if r is None:
+            continue
+        if r.mode != m.mode or abs(r.target - m.target) > 1e-12 or abs(r.max_torque_nm - m.max_torque_nm) > 1e-15:
+            cmd_diff += 1
+            if first is None:
+                first = {'t_s': s / NS, 'recorded': {'mode': m.mode, 'target': m.target},
+                         'replayed': {'mode': r.mode, 'target': r.target}}
+    compared_est = len(set(rec_est) & set(estimates))
+    compared_cmd = len(set(rec_cmd) & set(commands))
+    differs = att_diff > 1e-9 or rate_diff > 1e-9 or phase_diff > 0 or cmd_diff > 0
+    return {'ticks': ticks, 'actions_replayed': actions, 'overrides': overrides,
+            'estimates_compared': compared_est, 'commands_compared': compared_cmd,
+            'max_attitude_diff_rad': att_diff, 'max_rate_diff_radps': rate_diff,
+            'phase_mismatches': phase_diff, 'command_mismatches': cmd_diff,
+            'first_command_mismatch': first, 'differs': differs}
+
+
+def format_report(r: dict) -> str:
+    verdict = 'DIFFERENT' if r['differs'] else 'IDENTICAL'
+    lines = [f"replay: {r['ticks']} ticks, {r['actions_replayed']} goals/commands re-applied"
+             + (f", overrides {r['overrides']}" if r['overrides'] else ''),
+             f"  estimates compared   {r['estimates_compared']}: max |d attitude| {r['max_attitude_diff_rad']:.3g} rad, "
+             f"max |d rate| {r['max_rate_diff_radps']:.3g} rad/s, phase mismatches {r['phase_mismatches']}",
+             f"  commands compared    {r['commands_compared']}: mismatches {r['command_mismatches']}"]
+    if r['first_command_mismatch']:
+        f = r['first_command_mismatch']
+        lines.append(f"  first mismatch at t = {f['t_s']:.2f} s: recorded {f['recorded']}, replayed {f['replayed']}")
+    lines.append(f'  verdict              {verdict} to the recorded run')
+    return '\n'.join(lines)
