@@ -58,7 +58,7 @@ class ThermalControllerNode(Node):
         self.health = Health(self)
         # events carry the stamp of the last control tick processed, so a replay of the bag
         # knows exactly between which ticks a goal or command arrived
-        self.health.stamp_fn = lambda: self.core.now_ns
+        self.health.stamp_fn = lambda: max(0, self.last_tick_ns)
         self.cmd_pub = self.create_publisher(DeploymentCommand, '/deployment_cmd', COMMAND_QOS)
         self.state_pub = self.create_publisher(ControllerState, '/controller/state', STATE_QOS)
         self.create_subscription(AttitudeEstimate, '/attitude', self.on_attitude, STATE_QOS)

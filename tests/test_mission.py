@@ -1,0 +1,196 @@
+"""The mission: orchestrator with real processes, rosbag2 recording, analysis and replay."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from deprover_sim.mission.bag import TOPICS
+
+REPO = Path(__file__).resolve().parents[1]
+CLI = str(REPO / 'scripts/deprover')
+SHORT = {'mission': {'name': 'test', 'hops': 1, 'duration_s': 90.0,
+                     'node_overrides': {'plant': {'truth_rate_hz': 10.0, 'clock_every_ticks': 5}}}}
+
+
+def _write(tmp: Path, doc) -> Path:
+    path = tmp / 'mission.yaml'
+    path.write_text(doc if isinstance(doc, str) else yaml.safe_dump(doc))
+    return path
+
+
+def _node_pids() -> set[int]:
+    out = subprocess.run(['pgrep', '-f', 'ros2_ws/install/deprover_'], capture_output=True, text=True)
+    return {int(p) for p in out.stdout.split()}
+
+
+@pytest.fixture(scope='module')
+def mission(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp('mission')
+    out = tmp / 'out'
+    run = subprocess.run([CLI, 'mission', '--config', str(_write(tmp, SHORT)), '--out', str(out)],
+                         capture_output=True, text=True, timeout=600)
+    return run, out
+
+
+def test_short_mission_runs_through_the_orchestrator(mission):
+    run, out = mission
+    assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
+    assert 'all 5 nodes alive' in run.stdout
+    assert 'hops completed        1 of 1 commanded' in run.stdout
+    assert (out / 'bag' / 'metadata.yaml').exists()
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['hops_completed'] == 1 and summary['hops'][0]['landed_closed']
+    assert 0.02 < summary['hops'][0]['speed_mps'] < 0.026
+    for name in ('temperature', 'trajectory_xz', 'angles', 'velocity', 'ground_force'):
+        assert (out / 'plots' / f'{name}.png').stat().st_size > 10_000
+    assert not _node_pids(), 'no node process left running'
+
+
+def test_bag_has_every_topic_with_complete_metadata(mission):
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+    _, out = mission
+    meta = yaml.safe_load((out / 'bag' / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert meta['version'] == 9 and meta['storage_identifier'] == 'mcap'
+    recorded = {t['topic_metadata']['name']: t for t in meta['topics_with_message_count']}
+    assert set(recorded) == set(TOPICS)
+    for topic, (ros_type, _) in TOPICS.items():
+        assert recorded[topic]['topic_metadata']['type'] == ros_type
+    # read back with a stock Jazzy typestore: the project types come from the bag itself
+    counts = {}
+    with AnyReader([out / 'bag'], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        for conn, _, raw in reader.messages():
+            reader.deserialize(raw, conn.msgtype)
+            counts[conn.topic] = counts.get(conn.topic, 0) + 1
+    for topic, t in recorded.items():
+        assert counts.get(topic, 0) == t['message_count'], topic
+    # every control tick's samples were recorded: one per tick on each per-tick topic
+    ticks = counts['/imu']
+    assert counts['/joint_states'] == counts['/contact_switches'] == ticks
+    assert abs(counts['/motor/pwm'] - ticks) <= 1 and abs(counts['/attitude'] - ticks) <= 1
+    assert counts['/sun_sensor'] == pytest.approx(ticks / 5, abs=2)
+    assert counts['/hop/_action/feedback'] > 100
+
+
+def test_analyze_of_the_bag_equals_the_mission_summary(mission):
+    _, out = mission
+    run = subprocess.run([CLI, 'analyze', str(out / 'bag'), '--json', '--plots', str(out / 'replots')],
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    again = json.loads(run.stdout)
+    summary = json.loads((out / 'summary.json').read_text())
+    for key in ('hops', 'temperature_min_c', 'temperature_max_c', 'time_in_state_s', 'events_by_severity',
+                'controller_to_motor_latency', 'distance_travelled_m', 'flight_times_s', 'hop_speeds_mps'):
+        assert again[key] == summary[key], key
+    assert (out / 'replots' / 'temperature.png').exists()
+
+
+def test_replay_of_the_unchanged_controller_reports_no_difference(mission):
+    _, out = mission
+    run = subprocess.run([CLI, 'replay', str(out / 'bag'), '--json'], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stdout + run.stderr
+    report = json.loads(run.stdout)
+    assert not report['differs'] and report['commands_compared'] > 4000
+    assert report['max_attitude_diff_rad'] == 0.0
+
+
+def test_replay_with_a_changed_threshold_reports_a_difference(mission):
+    _, out = mission
+    run = subprocess.run([CLI, 'replay', str(out / 'bag'), '--json', '--set', 'theta_th1_deg=80.0'],
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == 1
+    report = json.loads(run.stdout)
+    assert report['differs'] and report['command_mismatches'] > 0
+
+
+def _start_mission(tmp: Path) -> tuple[subprocess.Popen, Path]:
+    out = tmp / 'out'
+    doc = {'mission': dict(SHORT['mission'], duration_s=300.0)}
+    proc = subprocess.Popen([CLI, 'mission', '--config', str(_write(tmp, doc)), '--out', str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    return proc, out
+
+
+def _read_until(proc: subprocess.Popen, text: str, timeout: float) -> str:
+    seen = ''
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        if not line:
+            break
+        seen += line
+        if text in line:
+            return seen
+    raise AssertionError(f'{text!r} not seen; output so far:\n{seen}')
+
+
+def test_a_node_killed_mid_mission_leaves_a_valid_bag_and_names_the_node(tmp_path):
+    proc, out = _start_mission(tmp_path)
+    try:
+        _read_until(proc, 'goal accepted', 120)
+        time.sleep(2.0)
+        pids = subprocess.run(['pgrep', '-f', 'lib/deprover_control/motor_driver'], capture_output=True, text=True)
+        for pid in pids.stdout.split():
+            os.kill(int(pid), signal.SIGKILL)
+        rest, _ = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 1
+    assert 'node motor_driver died' in rest
+    run = subprocess.run([CLI, 'analyze', str(out / 'bag'), '--json'], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    assert json.loads(run.stdout)['message_counts']['/imu'] > 50
+    assert not _node_pids()
+
+
+def test_ctrl_c_stops_every_process_and_closes_the_bag(tmp_path):
+    proc, out = _start_mission(tmp_path)
+    try:
+        _read_until(proc, 'goal accepted', 120)
+        time.sleep(1.0)
+        os.kill(proc.pid, signal.SIGINT)
+        rest, _ = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130, rest
+    assert 'interrupted' in rest
+    assert (out / 'bag' / 'metadata.yaml').exists()
+    assert not _node_pids(), 'no orphan node processes'
+
+
+@pytest.mark.parametrize('doc, message', [
+    (None, 'does not exist'),
+    ('mission: [1, 2\n', 'is not valid YAML at line'),
+    ({'mission': {'hops': 1, 'warp_drive': True}}, 'unknown key "warp_drive"'),
+    ({'mission': {'hops': 0}}, '"hops" = 0 is outside the allowed range [1, 1000]'),
+    ({'mission': {'hop_torque_nm': 'lots'}}, '"hop_torque_nm" = \'lots\' must be of type float'),
+    ({'flight': {}}, 'expected one top-level key "mission"'),
+])
+def test_bad_mission_yaml_is_a_clear_error(tmp_path, doc, message):
+    path = tmp_path / 'absent.yaml' if doc is None else _write(tmp_path, doc)
+    run = subprocess.run([CLI, 'mission', '--config', str(path), '--out', str(tmp_path / 'o')],
+                         capture_output=True, text=True, timeout=60)
+    assert run.returncode == 2
+    assert message in run.stderr and 'Traceback' not in run.stderr
+
+
+def test_analyze_rejects_missing_and_truncated_bags(tmp_path, mission):
+    import shutil
+    _, out = mission
+    run = subprocess.run([CLI, 'analyze', str(tmp_path / 'nope')], capture_output=True, text=True, timeout=60)
+    assert run.returncode == 2 and 'no such bag' in run.stderr and 'Traceback' not in run.stderr
+    broken = tmp_path / 'broken'
+    shutil.copytree(out / 'bag', broken)
+    mcap = next(broken.glob('*.mcap'))
+    mcap.write_bytes(mcap.read_bytes()[: mcap.stat().st_size // 3])
+    run = subprocess.run([CLI, 'analyze', str(broken)], capture_output=True, text=True, timeout=60)
+    assert run.returncode == 2 and 'cannot read the bag' in run.stderr and 'Traceback' not in run.stderr
