@@ -97,7 +97,7 @@ def test_replay_of_the_unchanged_controller_reports_no_difference(mission):
     run = subprocess.run([CLI, 'replay', str(out / 'bag'), '--json'], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stdout + run.stderr
     report = json.loads(run.stdout)
-    assert not report['differs'] and report['commands_compared'] > 4000
+    assert not report['differs'] and report['commands_compared'] > 3000   # one hop: ~75 s at 50 Hz
     assert report['max_attitude_diff_rad'] == 0.0
 
 

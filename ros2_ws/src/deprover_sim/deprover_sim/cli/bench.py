@@ -70,7 +70,15 @@ def bench_graph(repeat: int) -> dict:
             'graph_tick_vs_ring_roundtrip_ratio': ring / (multi * 50.0) if multi > 0 else None}
 
 
-SECTIONS: dict[str, Callable[[int], dict]] = {'hop': bench_hop, 'thermal': bench_thermal, 'graph': bench_graph}
+def bench_mission(repeat: int) -> dict:
+    from deprover_sim.system.bench_graph import mission_rtf, recorder_msgs_per_s
+    out = recorder_msgs_per_s()
+    out.update(mission_rtf())
+    return out
+
+
+SECTIONS: dict[str, Callable[[int], dict]] = {'hop': bench_hop, 'thermal': bench_thermal, 'graph': bench_graph,
+                                              'mission': bench_mission}
 
 LABELS = {
     'hop_wall_s': 'nominal hop, start to first touchdown [s]',
@@ -89,6 +97,9 @@ LABELS = {
     'graph_rtf_inprocess': '4-node lockstep graph at 50 Hz, one process [x real time]',
     'graph_rtf_multiprocess': '4-node lockstep graph at 50 Hz, 4 processes [x real time]',
     'graph_tick_vs_ring_roundtrip_ratio': '  ring round trips per graph tick (ratio)',
+    'recorder_msgs_per_s': 'bag recorder, none lost [messages/s]',
+    'mission_rtf': 'default mission through the orchestrator [x real time]',
+    'mission_wall_s': '  its wall time, start-up and analysis included [s]',
 }
 
 

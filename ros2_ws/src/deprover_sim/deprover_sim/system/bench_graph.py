@@ -122,3 +122,58 @@ def graph_rtf_multiprocess(seconds: float = 6.0) -> float:
             except Exception:
                 os.killpg(p.pid, signal.SIGKILL)
         w.close()
+
+
+def recorder_msgs_per_s(n: int = 20000, batch: int = 50) -> dict:
+    """Messages per second the bag recorder writes with none lost: a publisher sends `n` IMU,
+    joint and truth messages (reliable, in batches, as fast as the recorder takes them)."""
+    import tempfile
+    from pathlib import Path
+
+    from rclpy.parameter import Parameter
+    from sensor_msgs.msg import Imu, JointState
+
+    from deprover_control.nodes.common import RELIABLE_SENSOR_QOS, STATE_QOS
+    from deprover_msgs.msg import RoverState
+    from deprover_sim.nodes.bag_recorder import BagRecorderNode
+    w = _World()
+    tmp = Path(tempfile.mkdtemp(prefix='deprover-bench-'))
+    try:
+        rec = w.add(BagRecorderNode(context=w.context, parameter_overrides=[
+            Parameter('bag_path', value=str(tmp / 'bag')), Parameter('use_sim_time', value=False)]))
+        src = w.add(Node('bench_source', context=w.context))
+        pubs = [(src.create_publisher(Imu, '/imu', RELIABLE_SENSOR_QOS), Imu()),
+                (src.create_publisher(JointState, '/joint_states', RELIABLE_SENSOR_QOS),
+                 JointState(name=['hinge'], position=[0.1], velocity=[0.0], effort=[0.0])),
+                (src.create_publisher(RoverState, '/truth/rover_state', STATE_QOS), RoverState())]
+        w.spin_for(10.0, until=lambda: all(p.get_subscription_count() >= 1 for p, _ in pubs))
+        w.spin_for(0.5)
+        sent = 0
+        t0 = time.monotonic()
+        while sent < n:
+            for _ in range(batch):
+                pub, msg = pubs[sent % len(pubs)]
+                pub.publish(msg)
+                sent += 1
+            w.spin_for(0.002)
+        w.spin_for(20.0, until=lambda: sum(rec.counts().values()) >= sent)
+        wall = time.monotonic() - t0
+        got = sum(rec.counts().values())
+        return {'recorder_msgs_per_s': got / wall, 'recorder_messages_sent': sent, 'recorder_messages_recorded': got}
+    finally:
+        w.close()
+        import shutil
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def mission_rtf() -> dict:
+    """The default mission through the orchestrator: its real-time factor and wall time."""
+    import tempfile
+    from pathlib import Path
+
+    from deprover_sim.mission.orchestrator import Mission, load_mission
+    tmp = Path(tempfile.mkdtemp(prefix='deprover-bench-mission-'))
+    t0 = time.monotonic()
+    code, summary = Mission(load_mission(None), tmp / 'out', printer=lambda s: None).run()
+    return {'mission_rtf': (summary or {}).get('real_time_factor'), 'mission_wall_s': time.monotonic() - t0,
+            'mission_exit_code': code, 'mission_sim_s': (summary or {}).get('sim_time_s')}
