@@ -124,9 +124,10 @@ def graph_rtf_multiprocess(seconds: float = 6.0) -> float:
         w.close()
 
 
-def recorder_msgs_per_s(n: int = 20000, batch: int = 50) -> dict:
-    """Messages per second the bag recorder writes with none lost: a publisher sends `n` IMU,
-    joint and truth messages (reliable, in batches, as fast as the recorder takes them)."""
+def recorder_msgs_per_s(n: int = 20000, batch: int = 30) -> dict:
+    """Messages per second the bag recorder writes with none lost: a publisher in the same
+    process sends `n` IMU, joint and truth messages (reliable) in batches of `batch`, each batch
+    once the previous one is on disk, so the rate is what the recorder sustains."""
     import tempfile
     from pathlib import Path
 
@@ -150,13 +151,13 @@ def recorder_msgs_per_s(n: int = 20000, batch: int = 50) -> dict:
         w.spin_for(0.5)
         sent = 0
         t0 = time.monotonic()
-        while sent < n:
+        while sent < n and time.monotonic() - t0 < 60.0:
             for _ in range(batch):
                 pub, msg = pubs[sent % len(pubs)]
                 pub.publish(msg)
                 sent += 1
-            w.spin_for(0.002)
-        w.spin_for(20.0, until=lambda: sum(rec.counts().values()) >= sent)
+            # keep the publisher at most one batch ahead: the rate is what the recorder sustains
+            w.spin_for(5.0, until=lambda: sum(rec.counts().values()) >= sent)
         wall = time.monotonic() - t0
         got = sum(rec.counts().values())
         return {'recorder_msgs_per_s': got / wall, 'recorder_messages_sent': sent, 'recorder_messages_recorded': got}
