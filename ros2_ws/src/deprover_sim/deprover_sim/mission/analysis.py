@@ -214,34 +214,24 @@ def plot(path: Path, out_dir: Path) -> list[str]:
     ax.grid(alpha=0.3)
     save(fig, 'trajectory_xz.png')
 
-    fig, ax = plt.subplots(figsize=(9, 4))
-    ax.plot(t, [math.degrees(m.attitude_rad) for m in truth], label='theta_R (attitude of B)')
-    ax.plot(t, [math.degrees(m.hinge_angle_rad) for m in truth], label='theta_AB (hinge)')
-    ax.set_xlabel('sim time [s]')
-    ax.set_ylabel('[deg]')
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
-    save(fig, 'angles.png')
+    def series(name: str, ylabel: str, title: str, lines: list[tuple[str, object]]) -> None:
+        fig, ax = plt.subplots(figsize=(9, 4))
+        for label, fn in lines:
+            ax.plot(t, [fn(m) for m in truth], label=label)
+        ax.set_xlabel('sim time [s]')
+        ax.set_ylabel(ylabel)
+        ax.set_title(title)
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3)
+        save(fig, name)
 
-    fig, ax = plt.subplots(figsize=(9, 4))
-    ax.plot(t, [m.com_vx_mps * 1e3 for m in truth], label='v_x')
-    ax.plot(t, [m.com_vz_mps * 1e3 for m in truth], label='v_z')
-    ax.set_xlabel('sim time [s]')
-    ax.set_ylabel('centre-of-mass velocity [mm/s]')
-    ax.set_title('Velocity of the rover (Fig. 9 style)')
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
-    save(fig, 'velocity.png')
-
-    fig, ax = plt.subplots(figsize=(9, 4))
-    ax.plot(t, [m.ground_fx_n * 1e3 for m in truth], label='F_x')
-    ax.plot(t, [m.ground_fz_n * 1e3 for m in truth], label='F_z')
-    ax.set_xlabel('sim time [s]')
-    ax.set_ylabel('ground reaction [mN]')
-    ax.set_title('Reaction force from the ground (Fig. 10 style)')
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
-    save(fig, 'ground_force.png')
+    series('angles.png', '[deg]', 'Attitude and deployment angle',
+           [('theta_R (attitude of B)', lambda m: math.degrees(m.attitude_rad)),
+            ('theta_AB (hinge)', lambda m: math.degrees(m.hinge_angle_rad))])
+    series('velocity.png', 'centre-of-mass velocity [mm/s]', 'Velocity of the rover (Fig. 9 style)',
+           [('v_x', lambda m: m.com_vx_mps * 1e3), ('v_z', lambda m: m.com_vz_mps * 1e3)])
+    series('ground_force.png', 'ground reaction [mN]', 'Reaction force from the ground (Fig. 10 style)',
+           [('F_x', lambda m: m.ground_fx_n * 1e3), ('F_z', lambda m: m.ground_fz_n * 1e3)])
     return files
 
 
