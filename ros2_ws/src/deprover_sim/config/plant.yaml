@@ -7,6 +7,7 @@ plant:
     max_sim_time_s: 0.0            # stop after this sim time [s]; 0 = run until stopped
     start_delay_s: 0.0             # wall time before the first tick [s]
     wait_for_peers: false          # start ticking once the estimator, controller and driver are there
+    extra_subscribers: 0           # ... and this many more subscribers per sensor topic (1: the recorder)
     reliable_sensors: true         # lockstep: every tick's samples must arrive
     seed: 1
     # rover (Table 2)

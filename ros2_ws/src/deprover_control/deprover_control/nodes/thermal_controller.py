@@ -113,8 +113,10 @@ class ThermalControllerNode(Node):
     def on_check(self) -> None:
         now = self.get_clock().now().nanoseconds
         out = self.core.check(now)
+        # commands belong to ticks; only when the ticks have stopped (a dead estimator) does the
+        # timer keep commanding, so that SAFE still closes the lid
         stale_ticks = now - self.last_tick_ns > 200_000_000
-        self._emit(out, now, publish_command=stale_ticks or bool(out.events))
+        self._emit(out, now, publish_command=stale_ticks)
 
     # ---------------------------------------------------------------- outputs
     def _emit(self, out: ctl.Output, stamp_ns: int, publish_command: bool = True) -> None:
@@ -182,7 +184,7 @@ class ThermalControllerNode(Node):
         response.status, response.message = status, message
         self.health.event(Event.COMMAND, f'command {request.opcode} {list(request.args)}: status {status}, {message}')
         now = self.get_clock().now().nanoseconds
-        self._emit(self.core.check(now), now)
+        self._emit(self.core.check(now), now, publish_command=False)   # the next tick commands
         return response
 
 

@@ -123,7 +123,12 @@ class Mission:
         for name in NODE_NAMES:
             over = dict(self.cfg.node_overrides.get(name, {}))
             if name == 'plant':
+                # start ticking once the onboard nodes and the recorder are subscribed, so the
+                # bag holds every tick from the first (the delay covers the recorder's
+                # subscriptions to the onboard nodes' topics)
                 over.setdefault('wait_for_peers', True)
+                over.setdefault('extra_subscribers', 1)
+                over.setdefault('start_delay_s', 1.5)
                 over.setdefault('clock_mode', 'realtime' if self.cfg.realtime else 'lockstep')
                 over.setdefault('max_sim_time_s', float(self.cfg.duration_s))
             if name == 'bag_recorder':

@@ -125,7 +125,9 @@ def replay(path: Path, controller_overrides: dict | None = None, estimator_overr
 
 def _compare(data, estimates, commands, ticks, actions, overrides) -> dict:
     rec_est = {_stamp(m): m for m in data['/attitude']}
-    rec_cmd = {_stamp(m): m for m in data['/deployment_cmd']}
+    rec_cmd = {}
+    for m in data['/deployment_cmd']:
+        rec_cmd.setdefault(_stamp(m), m)     # the tick's command (a timer command may follow)
     att_diff, rate_diff, phase_diff = 0.0, 0.0, 0
     first = None
     for s, m in rec_est.items():

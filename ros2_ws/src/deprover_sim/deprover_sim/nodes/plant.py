@@ -96,6 +96,7 @@ class PlantNode(Node):
         self.started = False
         self.start_delay_s = param(self, 'start_delay_s', 0.0, 0.0, 3600.0)
         self.wait_for_peers = param(self, 'wait_for_peers', False)
+        self.extra_subscribers = param(self, 'extra_subscribers', 0, 0, 100)
         self.created = time.monotonic()
         if self.mode == 'lockstep':
             self.create_timer(0.005, self.on_wall_lockstep, clock=self.wall)
@@ -107,10 +108,15 @@ class PlantNode(Node):
         if self.finished:
             return
         if not self.started:
-            peers = (not self.wait_for_peers or (self.pwm_sub.get_publisher_count() >= 1
-                                                 and self.imu_pub.get_subscription_count() >= 1
-                                                 and self.joint_pub.get_subscription_count() >= 3
-                                                 and self.temp_pub.get_subscription_count() >= 1))
+            x = self.extra_subscribers
+            peers = (not self.wait_for_peers or (
+                self.pwm_sub.get_publisher_count() >= 1
+                and self.imu_pub.get_subscription_count() >= 1 + x
+                and self.joint_pub.get_subscription_count() >= 3 + x
+                and self.contact_pub.get_subscription_count() >= 1 + x
+                and self.sun_pub.get_subscription_count() >= 1 + x
+                and self.temp_pub.get_subscription_count() >= 1 + x
+                and self.truth_pub.get_subscription_count() >= x))
             if peers and time.monotonic() - self.created >= self.start_delay_s:
                 self.started = True
                 self.publish_tick()
