@@ -5,7 +5,6 @@ Degrees and degC at this edge only; everything inside is SI (rad, K).
 from __future__ import annotations
 
 import argparse
-import json
 import math
 
 import numpy as np
@@ -73,8 +72,7 @@ def _scalar(v):
     return float(a) if a.ndim == 0 else a.tolist()
 
 
-def _emit(obj: dict, as_json: bool, lines: list[str]) -> None:
-    print(json.dumps(obj, indent=2, allow_nan=False) if as_json else '\n'.join(lines))
+from deprover_sim.cli.hop_cmds import emit as _emit  # noqa: E402  (one output convention)
 
 
 def _common_run_args(p: argparse.ArgumentParser) -> None:

@@ -221,13 +221,20 @@ class Mission:
     def _on_sigint(self, signum, frame) -> None:
         self.interrupted = True
 
-    def _check_nodes(self, link) -> None:
+    def _check_nodes(self, link, startup: bool = False) -> None:
+        """Ctrl-C, a dead process, or (once running) a silent heartbeat ends the mission."""
         if self.interrupted:
-            raise Stop(130, 'interrupted (Ctrl-C): stopping every node')
+            raise Stop(130, 'interrupted (Ctrl-C) during startup' if startup
+                       else 'interrupted (Ctrl-C): stopping every node')
         for name, p in self.procs.items():
             if p.poll() is not None:
                 self.failed_node = name
+                if startup:
+                    raise Stop(1, f'node {name} exited during startup (code {p.returncode}); '
+                                  f'see {self.out}/logs/{name}.log')
                 raise Stop(1, f'node {name} died (exit code {p.returncode}); commanded SAFE')
+        if startup:
+            return
         stale = link.stale_heartbeats(self.cfg.heartbeat_timeout_s)
         if stale:
             self.failed_node = stale[0]
@@ -237,7 +244,7 @@ class Mission:
         deadline = time.monotonic() + self.cfg.startup_timeout_s
         while True:
             link.spin(0.05)
-            self._check_nodes_started(link)
+            self._check_nodes(link, startup=True)
             missing = link.missing(NODE_NAMES)
             if not missing:
                 self.say(f'[mission] all {len(NODE_NAMES)} nodes alive: heartbeats, action server, matched topics')
@@ -245,14 +252,6 @@ class Mission:
             if time.monotonic() > deadline:
                 self.failed_node = missing[0]
                 raise Stop(1, f'startup: not alive after {self.cfg.startup_timeout_s} s: {", ".join(missing)}')
-
-    def _check_nodes_started(self, link) -> None:
-        if self.interrupted:
-            raise Stop(130, 'interrupted (Ctrl-C) during startup')
-        for name, p in self.procs.items():
-            if p.poll() is not None:
-                self.failed_node = name
-                raise Stop(1, f'node {name} exited during startup (code {p.returncode}); see {self.out}/logs/{name}.log')
 
     def _scenario(self, link) -> None:
         cfg = self.cfg
