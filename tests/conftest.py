@@ -10,12 +10,12 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from ros_harness import RosHarness  # noqa: E402
-
 
 @pytest.fixture
-def ros() -> RosHarness:
-    """A private ROS world per test (own Context, executor, domain id; ordered teardown)."""
+def ros():
+    """A private ROS world per test (own Context, executor, domain id; ordered teardown).
+    Imported here, not at the top: tests/control runs without rclpy."""
+    from ros_harness import RosHarness
     harness = RosHarness()
     try:
         yield harness

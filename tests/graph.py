@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 from deprover_sim.system.graph import make_node as _make_node
-from deprover_sim.system.graph import yaml_params  # noqa: F401  (re-exported for the tests)
 
 
 def make_node(harness, name: str, **overrides):

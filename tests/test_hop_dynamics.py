@@ -13,8 +13,8 @@ from deprover_sim.hop.geometry import STANDARD_GRAVITY_MPS2, prototype_rover, ro
 from deprover_sim.hop.integrator import Tolerances, integrate
 from deprover_sim.hop.motor import DCMotor
 from deprover_sim.hop.multibody import ContactModes, TwoBodyModel
-from deprover_sim.hop.simulation import (HopSimulation, initial_state, nominal_config, rigid_flight,
-                                         simulate_hop)
+from deprover_sim.hop.dynamics import ContactDynamics
+from deprover_sim.hop.simulation import initial_state, nominal_config, rigid_flight, simulate_hop
 from deprover_sim.hop.studies import EXPERIMENTS, MOTOR_MODELS, experiment_config
 
 REPO = Path(__file__).resolve().parents[1]
@@ -95,12 +95,8 @@ def test_resting_rover_sinks_by_weight_over_stiffness_times_corners(deploy):
     y = initial_state(model, deploy)
     lift = (geo.total_mass_kg * 1e-4) / (2 * contact.stiffness_n_per_m)  # start above the static sink
     y[[1, 4]] += lift + 2e-4
-    cfg = nominal_config(geo, 0.0, gravity_mps2=G0, deploy=deploy)
-    sim = HopSimulation(cfg)
-    sim.modes = ContactModes.initial()
-    sim.phase = 'contact'
-    sim.contact_start = 0.0
-    res = integrate(sim.rhs, 0.0, y, 3.0, sim.tol, None, None, sim.on_step, h0=1e-4)
+    dyn = ContactDynamics(model, lambda t, th, thd: 0.0)
+    res = dyn.integrate(0.0, y, 3.0)
     sinks = [-z for z in model.corner_heights(res.y) if z < 0]
     assert len(sinks) == 2
     # the mean over the corners in contact is exact by force balance, even where (deploy B)
@@ -138,18 +134,14 @@ def test_nominal_hop_has_the_papers_shape(nominal):
 
 
 def test_closed_form_flight_matches_numerical_flight():
-    geo = uniform_rover()
-    sim = HopSimulation(nominal_config(geo, 1e-3, to_rest=False))
-    model = sim.model
+    model = TwoBodyModel(uniform_rover(), GroundContact(), 1e-4 * G0)
     y = _lifted_rover(model)
     y[[1, 4]] -= 9.9  # 10 cm up, spinning, hinge rigid
     t_cf, y_cf = rigid_flight(model, 0.0, y)
     held = lambda t, th, thd: -(th - model.hinge(y)[0]) * 10.0 - thd * 1.0  # noqa: E731
-    sim.law = held
-    sim.phase = 'flight'
-    sim.settle_since = math.inf
-    res = integrate(sim.rhs, 0.0, y, 1e4, sim.tol, sim.guards,
-                    lambda t, yy, trig: ('touchdown', yy), None, h0=1e-3)
+    dyn = ContactDynamics(model, held)
+    res = dyn.integrate(0.0, y, 1e4, h0=1e-3, extra_guards=lambda t, yy, pen, zmin: np.array([zmin]),
+                        on_extra_event=lambda t, yy, trig: 'touchdown')
     assert res.reason == 'touchdown'
     assert res.t == pytest.approx(t_cf, rel=1e-5)
     assert model.com(res.y)[0] == pytest.approx(model.com(y_cf)[0], abs=1e-7)

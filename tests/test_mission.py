@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from deprover_sim.mission.bag import TOPICS
+from deprover_sim.recording.bag import TOPICS
 
 REPO = Path(__file__).resolve().parents[1]
 CLI = str(REPO / 'scripts/deprover')

@@ -18,7 +18,8 @@ from deprover_msgs.msg import AttitudeEstimate, ControllerState, Event, MotorPwm
 from deprover_sim.hop.geometry import uniform_rover
 from deprover_sim.hop.simulation import nominal_config, simulate_hop
 from deprover_sim.thermal.model import ThermalParams, thresholds
-from graph import make_graph, yaml_params
+from deprover_control.controller import ControllerConfig
+from graph import make_graph
 from ros_harness import RosHarness
 
 REPO = Path(__file__).resolve().parents[1]
@@ -112,8 +113,7 @@ def test_hop_speed_and_angle_match_the_standalone_hop(nominal_hop):
 
 def test_lid_opens_only_while_the_radiator_faces_space(nominal_hop):
     _, rec, _ = nominal_hop
-    th1, th2 = math.radians(yaml_params('thermal_controller')['theta_th1_deg']), \
-        math.radians(yaml_params('thermal_controller')['theta_th2_deg'])
+    th1, th2 = ControllerConfig().theta_th1_rad, ControllerConfig().theta_th2_rad
     opening = [m for m in rec.truth if m.phase == RoverState.PHASE_IN_FLIGHT and m.hinge_rate_radps > 0.05]
     assert len(opening) > 20, 'the lid opened in flight'
     margin = math.radians(4.0)   # estimator error + one tick of tumble
@@ -272,10 +272,10 @@ def test_control_package_never_imports_the_simulator_nor_subscribes_to_truth():
 
 
 def test_controller_thresholds_are_the_thermal_modules():
-    params = yaml_params('thermal_controller')
+    cfg = ControllerConfig()
     th1, th2 = thresholds(ThermalParams())
-    assert params['theta_th1_deg'] == pytest.approx(math.degrees(th1), abs=0.01)
-    assert params['theta_th2_deg'] == pytest.approx(math.degrees(th2), abs=0.01)
+    assert math.degrees(cfg.theta_th1_rad) == pytest.approx(math.degrees(th1), abs=0.01)
+    assert math.degrees(cfg.theta_th2_rad) == pytest.approx(math.degrees(th2), abs=0.01)
 
 
 @pytest.mark.parametrize('pkg, exe, arg, message', [

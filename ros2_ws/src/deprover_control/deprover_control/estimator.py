@@ -25,12 +25,19 @@ Samples with NaN or outside the sensors' ranges are rejected and counted, never 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from deprover_control.enums import EventCode, Phase, Severity
+from deprover_control.events import CoreEvent
+from deprover_control.params import DEG, check_fields, spec
+from deprover_control.rover import RoverDescription
+from deprover_control.units import NS_PER_S
+
 TWO_PI = 2.0 * math.pi
-ON_GROUND, IN_FLIGHT = 0, 1
+INITIAL_BIAS_STD_RADPS = 5e-3      # prior std of the gyro bias
+STILL_RESET_S = 0.5                # still this long: the velocity integrator is reset to zero
 
 
 def wrap_pi(a: float) -> float:
@@ -40,29 +47,35 @@ def wrap_pi(a: float) -> float:
 
 @dataclass(frozen=True)
 class EstimatorConfig:
-    gravity_mps2: float
-    sun_angle_world_rad: float
-    mass_a_kg: float
-    mass_b_kg: float
-    hinge_in_a: tuple[float, float]
-    hinge_in_b: tuple[float, float]
-    initial_attitude_rad: float = 0.0
-    initial_attitude_std_rad: float = 0.1
-    gyro_noise_std: float = 1e-4          # rad/s per sample
-    gyro_bias_walk: float = 1e-6          # rad/s/sqrt(s)
-    sun_noise_std: float = math.radians(0.5)
-    debounce_ticks: int = 2
-    still_rate_radps: float = 2e-3        # below this (gyro and hinge) the rover is still
-    max_gyro_radps: float = 30.0
-    max_accel_mps2: float = 50.0
+    """Filter and phase-detector parameters; the rover itself comes from `rover`."""
+
+    initial_attitude_std_rad: float = spec(0.1, 'prior std of the attitude', 'rad', lo=0.0, lo_open=True)
+    gyro_noise_std: float = spec(1e-4, 'gyro white noise per sample (filter model)', 'rad/s', lo=0.0, lo_open=True)
+    gyro_bias_walk: float = spec(1e-6, 'gyro bias random walk (filter model)', 'rad/s/sqrt(s)', lo=0.0)
+    sun_noise_std_rad: float = spec(0.5, 'sun-sensor noise (filter model)', edge=DEG, lo=0.0, lo_open=True)
+    debounce_ticks: int = spec(2, 'ticks with every contact switch open before IN_FLIGHT', lo=1, hi=100)
+    still_rate_radps: float = spec(2e-3, 'below this (gyro and hinge) the rover is still', 'rad/s',
+                                   lo=0.0, lo_open=True)
+    max_gyro_radps: float = spec(30.0, 'gyro samples beyond this are rejected', 'rad/s', lo=0.0, lo_open=True)
+    max_accel_mps2: float = spec(50.0, 'accelerometer samples beyond this are rejected', 'm/s^2',
+                                 lo=0.0, lo_open=True)
+    rover: RoverDescription = field(default_factory=RoverDescription)
 
     def __post_init__(self) -> None:
-        for name in ('gravity_mps2', 'mass_a_kg', 'mass_b_kg', 'gyro_noise_std', 'sun_noise_std'):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f'{name} = {v!r} is outside the allowed range (0, inf)')
-        if not (isinstance(self.debounce_ticks, int) and 1 <= self.debounce_ticks <= 100):
-            raise ValueError(f'debounce_ticks = {self.debounce_ticks!r} is outside the allowed range [1, 100]')
+        check_fields(self)
+
+    @property
+    def gravity_mps2(self) -> float:
+        return self.rover.gravity_mps2
+
+    @property
+    def sun_angle_world_rad(self) -> float:
+        return self.rover.sun_angle_world_rad
+
+    @property
+    def mass_fraction_a(self) -> float:
+        """m_A / M."""
+        return self.rover.mass_a_kg / self.rover.mass_kg
 
 
 @dataclass
@@ -71,7 +84,7 @@ class Estimate:
     attitude_rad: float
     rate_radps: float
     covariance: tuple[float, float, float, float]
-    phase: int
+    phase: Phase
     time_since_liftoff_s: float
     liftoff_vx_mps: float
     liftoff_vz_mps: float
@@ -79,22 +92,28 @@ class Estimate:
     rejected_samples: int
     liftoff_event: bool = False
     touchdown_event: bool = False
+    events: list[CoreEvent] = field(default_factory=list)
 
 
 def _finite(*vals: float) -> bool:
     return all(isinstance(v, (int, float)) and math.isfinite(v) for v in vals)
 
 
+def _rot(phi: float, v: tuple[float, float]) -> tuple[float, float]:
+    c, s = math.cos(phi), math.sin(phi)
+    return (c * v[0] - s * v[1], s * v[0] + c * v[1])
+
+
 class AttitudeEstimatorCore:
-    """step() once per control tick; sun() whenever a sun-sensor sample arrives."""
+    """step() once per control tick, with that tick's samples."""
 
     def __init__(self, cfg: EstimatorConfig) -> None:
         self.cfg = cfg
-        self.x = np.array([cfg.initial_attitude_rad, 0.0])
-        self.p = np.diag([cfg.initial_attitude_std_rad ** 2, (5e-3) ** 2])
+        self.x = np.array([cfg.rover.initial_attitude_rad, 0.0])
+        self.p = np.diag([cfg.initial_attitude_std_rad ** 2, INITIAL_BIAS_STD_RADPS ** 2])
         self.last_ns: int | None = None
         self.rate = 0.0
-        self.phase = ON_GROUND
+        self.phase = Phase.ON_GROUND
         self.open_count = 0
         self.closed_count = 0
         self.rejected = 0
@@ -103,24 +122,13 @@ class AttitudeEstimatorCore:
         self.liftoff_ns: int | None = None
         self.liftoff_v = (math.nan, math.nan)
         self._first_open_ns: int | None = None
-        self._pending_sun: list[tuple[int, float]] = []
-
-    # ------------------------------------------------------------------ inputs
-    def sun(self, stamp_ns: int, angle_rad: float, visible: bool) -> bool:
-        """Queue a sun sample (fused at the next tick after its stamp); False if rejected."""
-        if not visible:
-            return True
-        if not _finite(angle_rad):
-            self.rejected += 1
-            return False
-        self._pending_sun.append((stamp_ns, angle_rad))
-        return True
 
     def step(self, stamp_ns: int, gyro_radps: float, accel_b: tuple[float, float], contacts: list[bool] | None,
              hinge: tuple[float, float] | None, sun: tuple[float, bool] | None = None) -> Estimate:
-        """Propagate to this tick with the IMU, fuse this tick's sun sample (and any queued
-        earlier ones), update the phase."""
-        dt = 0.0 if self.last_ns is None else (stamp_ns - self.last_ns) * 1e-9
+        """Propagate to this tick with the IMU, fuse this tick's sun sample (angle in B's frame
+        [rad], visible), update the phase. NaN or out-of-range samples are rejected and counted."""
+        rejected_before = self.rejected
+        dt = 0.0 if self.last_ns is None else (stamp_ns - self.last_ns) / NS_PER_S
         self.last_ns = stamp_ns
         imu_ok = (_finite(gyro_radps, *accel_b) and abs(gyro_radps) <= self.cfg.max_gyro_radps
                   and max(abs(accel_b[0]), abs(accel_b[1])) <= self.cfg.max_accel_mps2)
@@ -133,17 +141,31 @@ class AttitudeEstimatorCore:
             rate = (gyro_radps - self.x[1]) if imu_ok else self.rate
             self._predict(dt, rate)
             self.rate = rate
-        if sun is not None:
-            self.sun(stamp_ns - 1, *sun)
-        for s_ns, angle in [s for s in self._pending_sun if s[0] < stamp_ns]:
-            self._update_sun(angle)
-        self._pending_sun = [s for s in self._pending_sun if s[0] >= stamp_ns]
+        if sun is not None and sun[1]:
+            if _finite(sun[0]):
+                self._update_sun(sun[0])
+            else:
+                self.rejected += 1
         liftoff, touchdown = self._phase(stamp_ns, contacts)
         if imu_ok and dt > 0:
             self._integrate_velocity(dt, accel_b, gyro_radps, hinge)
         if liftoff:
             self.liftoff_v = self._com_velocity(hinge)
-        return self._estimate(stamp_ns, liftoff, touchdown)
+        est = self._estimate(stamp_ns, liftoff, touchdown)
+        if self.rejected > rejected_before:
+            est.events.append(CoreEvent.of(
+                Severity.WARNING_LO, EventCode.SAMPLE_REJECTED,
+                f'sensor sample rejected at t = {stamp_ns / NS_PER_S:.3f} s (NaN or out of range); '
+                f'{self.rejected} rejected so far', rejected_samples=self.rejected))
+        if liftoff:
+            est.events.append(CoreEvent.of(
+                Severity.ACTIVITY_HI, EventCode.LIFTOFF,
+                f'lift-off detected: v = ({est.liftoff_vx_mps * 1e3:.2f}, {est.liftoff_vz_mps * 1e3:.2f}) mm/s, '
+                f'landing predicted in {est.time_to_landing_s:.1f} s', vx_mps=est.liftoff_vx_mps,
+                vz_mps=est.liftoff_vz_mps, time_to_landing_s=est.time_to_landing_s))
+        if touchdown:
+            est.events.append(CoreEvent.of(Severity.ACTIVITY_HI, EventCode.TOUCHDOWN, 'touchdown detected'))
+        return est
 
     # ------------------------------------------------------------------ filter
     def _predict(self, dt: float, rate: float) -> None:
@@ -155,7 +177,7 @@ class AttitudeEstimatorCore:
     def _update_sun(self, beta_rad: float) -> None:
         z = (self.cfg.sun_angle_world_rad - beta_rad) % TWO_PI
         innov = wrap_pi(z - self.x[0])
-        s = self.p[0, 0] + self.cfg.sun_noise_std ** 2
+        s = self.p[0, 0] + self.cfg.sun_noise_std_rad ** 2
         k = self.p[:, 0] / s
         self.x = self.x + k * innov
         self.x[0] %= TWO_PI
@@ -175,58 +197,53 @@ class AttitudeEstimatorCore:
                 self._first_open_ns = stamp_ns
             self.open_count += 1
             self.closed_count = 0
-        if self.phase == ON_GROUND and self.open_count >= self.cfg.debounce_ticks:
-            self.phase = IN_FLIGHT
+        if self.phase == Phase.ON_GROUND and self.open_count >= self.cfg.debounce_ticks:
+            self.phase = Phase.IN_FLIGHT
             self.liftoff_ns = self._first_open_ns
             return True, False
-        if self.phase == IN_FLIGHT and self.closed_count >= 1:
+        if self.phase == Phase.IN_FLIGHT and self.closed_count >= 1:
             # the switches latch any contact within the tick: one closed tick is a touchdown
-            self.phase = ON_GROUND
+            self.phase = Phase.ON_GROUND
             if self.liftoff_ns is not None and all(map(math.isfinite, self.liftoff_v)):
-                t_f = (stamp_ns - self.liftoff_ns) * 1e-9
+                t_f = (stamp_ns - self.liftoff_ns) / NS_PER_S
                 self.v_b = np.array([self.liftoff_v[0], self.liftoff_v[1] - self.cfg.gravity_mps2 * t_f])
             return False, True
         return False, False
 
     def _integrate_velocity(self, dt: float, accel_b: tuple[float, float], gyro: float,
                             hinge: tuple[float, float] | None) -> None:
-        if self.phase != ON_GROUND:
+        if self.phase != Phase.ON_GROUND:
             return
-        th = self.x[0]
-        c, s = math.cos(th), math.sin(th)
-        fx = c * accel_b[0] - s * accel_b[1]
-        fz = s * accel_b[0] + c * accel_b[1]
+        fx, fz = _rot(self.x[0], accel_b)
         self.v_b += np.array([fx, fz - self.cfg.gravity_mps2]) * dt
         hinge_rate = abs(hinge[1]) if hinge is not None else 0.0
         if abs(gyro - self.x[1]) < self.cfg.still_rate_radps and hinge_rate < self.cfg.still_rate_radps:
             self.still_s += dt
-            if self.still_s > 0.5:
+            if self.still_s > STILL_RESET_S:
                 self.v_b[:] = 0.0
         else:
             self.still_s = 0.0
 
     def _com_velocity(self, hinge: tuple[float, float] | None) -> tuple[float, float]:
         """System centre-of-mass velocity from B's velocity and the hinge kinematics [m/s]."""
-        cfg = self.cfg
+        rover = self.cfg.rover
         if hinge is None:
             return float(self.v_b[0]), float(self.v_b[1])
         phi_b, w_b = self.x[0], self.rate
         theta, thd = hinge
         phi_a, w_a = phi_b - theta, w_b - thd
-        ub = (math.cos(phi_b) * cfg.hinge_in_b[0] - math.sin(phi_b) * cfg.hinge_in_b[1],
-              math.sin(phi_b) * cfg.hinge_in_b[0] + math.cos(phi_b) * cfg.hinge_in_b[1])
-        ua = (math.cos(phi_a) * cfg.hinge_in_a[0] - math.sin(phi_a) * cfg.hinge_in_a[1],
-              math.sin(phi_a) * cfg.hinge_in_a[0] + math.cos(phi_a) * cfg.hinge_in_a[1])
+        ub = _rot(phi_b, rover.hinge_in_b)
+        ua = _rot(phi_a, rover.hinge_in_a)
         dvx = -w_b * ub[1] + w_a * ua[1]
         dvz = w_b * ub[0] - w_a * ua[0]
-        frac = cfg.mass_a_kg / (cfg.mass_a_kg + cfg.mass_b_kg)
+        frac = self.cfg.mass_fraction_a
         return float(self.v_b[0] + frac * dvx), float(self.v_b[1] + frac * dvz)
 
     def _estimate(self, stamp_ns: int, liftoff: bool, touchdown: bool) -> Estimate:
         p = self.p
         cov = (float(p[0, 0]), float(-p[0, 1]), float(-p[0, 1]), float(p[1, 1] + self.cfg.gyro_noise_std ** 2))
-        if self.phase == IN_FLIGHT and self.liftoff_ns is not None:
-            since = (stamp_ns - self.liftoff_ns) * 1e-9
+        if self.phase == Phase.IN_FLIGHT and self.liftoff_ns is not None:
+            since = (stamp_ns - self.liftoff_ns) / NS_PER_S
             vz = self.liftoff_v[1]
             ttl = max(0.0, 2.0 * vz / self.cfg.gravity_mps2 - since) if math.isfinite(vz) and vz > 0 else math.nan
         else:

@@ -12,51 +12,61 @@ and the angle error above `stall_error` for `stall_time_s`: duty 0, an event, la
 new command (a higher sequence number) arrives.
 Command watchdog: the last command older than `command_timeout_s` (sim time): duty 0, enable
 false, an event; cleared by the next fresh command.
+
+`MotorModel` is the motor's data sheet and drive: the plant (the real motor) and the driver
+(what it commands) declare the same parameters from it, so they cannot disagree.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
-MODE_POSITION, MODE_TORQUE = 0, 1
+from deprover_control.enums import EventCode, MotorMode, Severity
+from deprover_control.events import CoreEvent
+from deprover_control.params import ConfigError, check_fields, spec
+from deprover_control.units import NS_PER_S, seconds_to_ns
+
+RPM_TO_RADPS = 2.0 * math.pi / 60.0
+TORQUE_AT_LIMIT = 0.999          # |tau| >= this fraction of the limit counts as saturated
 
 
 @dataclass(frozen=True)
 class MotorModel:
-    """What the driver knows of the motor (Table 3 by default)."""
+    """The DC gear motor of Table 3 and its H-bridge drive."""
 
-    stall_torque_nm: float = 4.86e-3
-    no_load_speed_rpm: float = 6300.0
-    torque_constant_nm_per_a: float = 4.46e-3
-    gear_ratio: float = 275.0
-    gear_efficiency: float = 1.0
-    supply_voltage_v: float | None = None
-    drive: str = 'current'
+    stall_torque_nm: float = spec(4.86e-3, 'stall torque at the motor shaft (Table 3)', 'N m', lo=0.0, lo_open=True)
+    no_load_speed_rpm: float = spec(6300.0, 'no-load speed at the motor shaft (Table 3)', 'rpm', lo=0.0, lo_open=True)
+    torque_constant_nm_per_a: float = spec(4.46e-3, 'torque constant k_t (Table 3)', 'N m/A', lo=0.0, lo_open=True)
+    gear_ratio: float = spec(275.0, 'gear ratio N (Table 3)', lo=0.0, lo_open=True)
+    gear_efficiency: float = spec(1.0, 'gear efficiency eta', lo=0.0, hi=1.0, lo_open=True)
+    drive: str = spec('current', 'H-bridge drive: current (duty = fraction of the stall current, a torque '
+                                 'source) or voltage (duty = fraction of the supply voltage, back-EMF acts)',
+                      choices=('current', 'voltage'))
+    supply_voltage_v: float | None = None      # None: the nominal voltage k_e * omega_noload
 
     def __post_init__(self) -> None:
-        for name in ('stall_torque_nm', 'no_load_speed_rpm', 'torque_constant_nm_per_a', 'gear_ratio'):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f'{name} = {v!r} is outside the allowed range (0, inf)')
-        if not 0 < self.gear_efficiency <= 1:
-            raise ValueError(f'gear_efficiency = {self.gear_efficiency!r} is outside the allowed range (0, 1]')
-        if self.drive not in ('current', 'voltage'):
-            raise ValueError(f"drive = {self.drive!r} is not one of 'current', 'voltage'")
+        check_fields(self)
+        if self.supply_voltage_v is not None and not (math.isfinite(self.supply_voltage_v)
+                                                      and self.supply_voltage_v > 0):
+            raise ConfigError(f'supply_voltage_v = {self.supply_voltage_v!r} is outside the allowed range (0, inf)')
 
     @property
     def nominal_voltage_v(self) -> float:
-        return self.torque_constant_nm_per_a * self.no_load_speed_rpm * 2 * math.pi / 60
+        """k_e omega_noload (k_e = k_t in SI) [V]."""
+        return self.torque_constant_nm_per_a * self.no_load_speed_rpm * RPM_TO_RADPS
 
     @property
     def voltage_v(self) -> float:
-        return self.supply_voltage_v or self.nominal_voltage_v
+        return self.nominal_voltage_v if self.supply_voltage_v is None else self.supply_voltage_v
 
     @property
     def resistance_ohm(self) -> float:
+        """R = k_t V_nom / tau_stall [ohm]."""
         return self.torque_constant_nm_per_a * self.nominal_voltage_v / self.stall_torque_nm
 
     @property
     def output_stall_torque_nm(self) -> float:
+        """Hinge torque at full duty and zero speed [N m]."""
         return (self.gear_efficiency * self.gear_ratio * self.torque_constant_nm_per_a * self.voltage_v
                 / self.resistance_ohm)
 
@@ -72,20 +82,21 @@ class MotorModel:
 
 @dataclass(frozen=True)
 class DriverConfig:
-    motor: MotorModel = MotorModel()
-    k_pos_per_s: float = 2.0
-    k_rate_nms_per_rad: float = 0.02
-    command_timeout_s: float = 0.5
-    stall_time_s: float = 2.0
-    stall_rate_radps: float = 0.01
-    stall_error_rad: float = 0.05
+    """Parameters of the motor driver."""
+
+    k_pos_per_s: float = spec(2.0, 'angle loop gain: rate demand per rad of error', '1/s', lo=0.0, lo_open=True)
+    k_rate_nms_per_rad: float = spec(0.02, 'rate loop gain: torque per rad/s of rate error', 'N m s/rad',
+                                     lo=0.0, lo_open=True)
+    command_timeout_s: float = spec(0.5, 'watchdog: last command older than this (sim time): duty 0', 's',
+                                    lo=0.0, lo_open=True)
+    stall_time_s: float = spec(2.0, 'stall: torque at its limit, hinge still, error large this long', 's',
+                               lo=0.0, lo_open=True)
+    stall_rate_radps: float = spec(0.01, 'stall: hinge slower than this', 'rad/s', lo=0.0, lo_open=True)
+    stall_error_rad: float = spec(0.05, 'stall: angle error larger than this', 'rad', lo=0.0, lo_open=True)
+    motor: MotorModel = field(default_factory=MotorModel)
 
     def __post_init__(self) -> None:
-        for name in ('k_pos_per_s', 'k_rate_nms_per_rad', 'command_timeout_s', 'stall_time_s',
-                     'stall_rate_radps', 'stall_error_rad'):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f'{name} = {v!r} is outside the allowed range (0, inf)')
+        check_fields(self)
 
 
 @dataclass(frozen=True)
@@ -100,8 +111,8 @@ class Command:
 
 def validate_command(cmd: Command) -> str | None:
     """None if the command is usable, else why not."""
-    if cmd.mode not in (MODE_POSITION, MODE_TORQUE):
-        return f'mode = {cmd.mode} is not MODE_POSITION (0) or MODE_TORQUE (1)'
+    if cmd.mode not in tuple(MotorMode):
+        return f'mode = {cmd.mode} is not MODE_POSITION ({MotorMode.POSITION:d}) or MODE_TORQUE ({MotorMode.TORQUE:d})'
     for name in ('target', 'max_torque_nm', 'max_rate_radps'):
         v = getattr(cmd, name)
         if not math.isfinite(v):
@@ -116,10 +127,7 @@ class DriverOutput:
     duty: float
     enable: bool
     torque_nm: float
-    events: list[tuple[int, str]]       # (severity, text)
-
-
-WARNING_LO, WARNING_HI = 3, 4
+    events: list[CoreEvent]
 
 
 class MotorDriverCore:
@@ -146,41 +154,87 @@ class MotorDriverCore:
         return None
 
     def step(self, stamp_ns: int, theta_rad: float, theta_dot_radps: float) -> DriverOutput:
-        events: list[tuple[int, str]] = []
-        dt = 0.0 if self.last_ns is None else max(0.0, (stamp_ns - self.last_ns) * 1e-9)
+        events: list[CoreEvent] = []
+        dt = 0.0 if self.last_ns is None else max(0.0, (stamp_ns - self.last_ns) / NS_PER_S)
         self.last_ns = stamp_ns
         cmd = self.cmd
-        if cmd is None or (stamp_ns - cmd.stamp_ns) * 1e-9 > self.cfg.command_timeout_s:
+        timeout_s = self.cfg.command_timeout_s
+        if cmd is None or stamp_ns - cmd.stamp_ns > seconds_to_ns(timeout_s):
             if not self.stale:
-                age = 'no command yet' if cmd is None else f'last command {(stamp_ns - cmd.stamp_ns) * 1e-9:.2f} s old'
-                events.append((WARNING_HI, f'command watchdog: {age} (timeout {self.cfg.command_timeout_s} s): duty 0'))
+                age_s = math.nan if cmd is None else (stamp_ns - cmd.stamp_ns) / NS_PER_S
+                age = 'no command yet' if cmd is None else f'last command {age_s:.2f} s old'
+                events.append(CoreEvent.of(Severity.WARNING_HI, EventCode.WATCHDOG,
+                                           f'command watchdog: {age} (timeout {timeout_s} s): duty 0',
+                                           age_s=age_s, timeout_s=timeout_s))
             self.stale = True
             return DriverOutput(0.0, False, 0.0, events)
         if self.stale:
-            events.append((WARNING_LO, 'command watchdog cleared: fresh command'))
+            events.append(CoreEvent.of(Severity.WARNING_LO, EventCode.WATCHDOG_CLEARED,
+                                       'command watchdog cleared: fresh command'))
             self.stale = False
         if not (math.isfinite(theta_rad) and math.isfinite(theta_dot_radps)):
-            events.append((WARNING_HI, 'encoder sample not finite: duty 0'))
+            events.append(CoreEvent.of(Severity.WARNING_HI, EventCode.ENCODER_INVALID,
+                                       'encoder sample not finite: duty 0'))
             return DriverOutput(0.0, False, 0.0, events)
         if self.stalled_seq is not None and self.stalled_seq == cmd.sequence:
             return DriverOutput(0.0, False, 0.0, events)
         self.stalled_seq = None
-        if cmd.mode == MODE_TORQUE:
+        if cmd.mode == MotorMode.TORQUE:
             tau = max(-cmd.max_torque_nm, min(cmd.max_torque_nm, cmd.target))
         else:
             err = cmd.target - theta_rad
             rate_star = max(-cmd.max_rate_radps, min(cmd.max_rate_radps, self.cfg.k_pos_per_s * err))
             tau = max(-cmd.max_torque_nm, min(cmd.max_torque_nm, self.cfg.k_rate_nms_per_rad * (rate_star - theta_dot_radps)))
-            at_limit = abs(tau) >= 0.999 * cmd.max_torque_nm
+            at_limit = abs(tau) >= TORQUE_AT_LIMIT * cmd.max_torque_nm
             if at_limit and abs(theta_dot_radps) < self.cfg.stall_rate_radps and abs(err) > self.cfg.stall_error_rad:
                 self.stall_s += dt
                 if self.stall_s >= self.cfg.stall_time_s:
                     self.stalled_seq = cmd.sequence
                     self.stall_s = 0.0
-                    events.append((WARNING_HI, f'stall: hinge at {math.degrees(theta_rad):.1f} deg, target '
-                                               f'{math.degrees(cmd.target):.1f} deg, torque at its limit '
-                                               f'{cmd.max_torque_nm:g} N m for {self.cfg.stall_time_s} s: duty 0'))
+                    events.append(CoreEvent.of(
+                        Severity.WARNING_HI, EventCode.STALL,
+                        f'stall: hinge at {math.degrees(theta_rad):.1f} deg, target {math.degrees(cmd.target):.1f} deg, '
+                        f'torque at its limit {cmd.max_torque_nm:g} N m for {self.cfg.stall_time_s} s: duty 0',
+                        hinge_rad=theta_rad, target_rad=cmd.target, max_torque_nm=cmd.max_torque_nm,
+                        stall_time_s=self.cfg.stall_time_s))
                     return DriverOutput(0.0, False, 0.0, events)
             else:
                 self.stall_s = 0.0
         return DriverOutput(self.cfg.motor.duty_for(tau, theta_dot_radps), True, tau, events)
+
+
+class CommandMatcher:
+    """Lockstep pairing of encoder samples with the deployment command of the same stamp.
+
+    An encoder sample of stamp t is answered once the command stamped t has arrived, or, if it
+    has not, once the node's wait for it has expired (`expire`); samples are always answered in
+    stamp order, each once. Pure: the node supplies the wait clock's readings.
+    """
+
+    def __init__(self, wait_s: float) -> None:
+        self.wait_s = wait_s
+        self.waiting: dict[int, tuple[float, float, float]] = {}   # stamp -> (theta, rate, arrival)
+        self.cmd_stamps: set[int] = set()
+
+    def _release(self, upto_ns: int) -> list[tuple[int, float, float]]:
+        """Every waiting sample with stamp <= upto, oldest first, removed from the wait."""
+        out = [(s, *self.waiting.pop(s)[:2]) for s in sorted(s for s in self.waiting if s <= upto_ns)]
+        self.cmd_stamps = {s for s in self.cmd_stamps if s > upto_ns}
+        return out
+
+    def on_command(self, stamp_ns: int) -> list[tuple[int, float, float]]:
+        """A valid command of this stamp arrived: the samples now to answer."""
+        self.cmd_stamps.add(stamp_ns)
+        return self._release(stamp_ns) if stamp_ns in self.waiting else []
+
+    def on_sample(self, stamp_ns: int, theta: float, rate: float, now: float) -> list[tuple[int, float, float]]:
+        """An encoder sample arrived at wait-clock time `now`: the samples now to answer."""
+        self.waiting[stamp_ns] = (theta, rate, now)
+        if self.wait_s <= 0.0 or stamp_ns in self.cmd_stamps:
+            return self._release(stamp_ns)
+        return []
+
+    def expire(self, now: float) -> list[tuple[int, float, float]]:
+        """Samples whose wait has run out at wait-clock time `now` (with all older ones)."""
+        late = [s for s, (_, _, arrived) in self.waiting.items() if now - arrived >= self.wait_s]
+        return self._release(max(late)) if late else []

@@ -1,4 +1,5 @@
-# An event (F Prime style): something happened, with a severity.
+# An event (F Prime style): something happened, with a severity, a code and named values.
+# Tools act on `code` and `values`, never on `text` (which is for people and may be reworded).
 uint8 DIAGNOSTIC=0              # debug-level detail
 uint8 ACTIVITY_LO=1             # routine activity
 uint8 ACTIVITY_HI=2             # important activity (state transitions, hops)
@@ -7,8 +8,29 @@ uint8 WARNING_HI=4              # anomaly that changes behaviour (safe mode, wat
 uint8 FATAL=5                   # the component cannot continue
 uint8 COMMAND=6                 # a command was received and dispatched
 
+# codes; the named values each carries are listed after it (SI units)
+uint16 CODE_NONE=0              # free text only
+uint16 CODE_STATE_TRANSITION=1  # from_state, to_state (ControllerState constants)
+uint16 CODE_HOP_GOAL_ACCEPTED=2 # mode, torque_nm [N m], target_speed_mps [m/s]
+uint16 CODE_HOP_GOAL_REJECTED=3 # mode, torque_nm [N m], target_speed_mps [m/s]
+uint16 CODE_COMMAND_RECEIVED=4  # opcode, status, arg0, arg1, ... (Command.srv)
+uint16 CODE_THRESHOLDS_SET=5    # theta_th1_rad, theta_th2_rad [rad]
+uint16 CODE_SAMPLE_REJECTED=6   # rejected_samples (count since start)
+uint16 CODE_LIFTOFF=7           # vx_mps, vz_mps [m/s], time_to_landing_s [s]
+uint16 CODE_TOUCHDOWN=8         # (none)
+uint16 CODE_WATCHDOG=9          # age_s [s] (NaN: no command yet), timeout_s [s]
+uint16 CODE_WATCHDOG_CLEARED=10 # (none)
+uint16 CODE_STALL=11            # hinge_rad, target_rad [rad], max_torque_nm [N m], stall_time_s [s]
+uint16 CODE_ENCODER_INVALID=12  # (none)
+uint16 CODE_COMMAND_REJECTED=13 # (none): an invalid deployment command
+uint16 CODE_LOCKSTEP_MISS=14    # stamp_s [s], missed (count)
+uint16 CODE_SIMULATION_END=15   # sim_time_s [s], missed (count)
+
 std_msgs/Header header          # stamp = sim time of the event
 uint32 id                       # event id, unique per source [-]
-uint8 severity                  # one of the constants above
+uint8 severity                  # one of the severities above
 string source                   # emitting component (node name)
+uint16 code                     # one of the CODE_* above
+string[] value_names            # names of the values, as listed per code
+float64[] values                # the values, same length as value_names [SI]
 string text                     # human-readable description with values and units

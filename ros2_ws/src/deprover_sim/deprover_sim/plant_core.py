@@ -16,19 +16,25 @@ Time is integer nanoseconds at the interface; seconds inside.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
+from deprover_control.motor_control import MotorModel
+from deprover_control.params import DEG, DEGC, check_fields, spec
+from deprover_control.rover import RoverDescription
+from deprover_control.units import celsius, seconds_to_ns
 from deprover_sim.errors import ParameterError
-from deprover_sim.hop.geometry import STANDARD_GRAVITY_MPS2, RoverGeometry, uniform_rover
+from deprover_sim.hop.contact import GroundContact
+from deprover_sim.hop.geometry import RoverGeometry, uniform_rover
 from deprover_sim.hop.motor import DCMotor
-from deprover_sim.hop.multibody import N_CORNERS
-from deprover_sim.hop.simulation import HopConfig, HopSimulation, initial_state
+from deprover_sim.hop.dynamics import ContactDynamics
+from deprover_sim.hop.multibody import N_CORNERS, TwoBodyModel
+from deprover_sim.hop.simulation import initial_state
 from deprover_sim.thermal.model import ThermalParams, absorbed_heat_w, exposure_from_hinge, step_temperature
 
-NS = 1_000_000_000
 CONTACT_SWITCH_M = 1e-6   # a corner closes its switch within 1 um of the ground
+MIN_STEP_S, MAX_FIRST_STEP_S = 1e-6, 1e-3   # first trial step of each tick (the integrator adapts)
 
 
 @dataclass(frozen=True)
@@ -41,28 +47,81 @@ class SensorNoise:
 
 @dataclass(frozen=True)
 class PlantConfig:
-    """Everything the world needs (SI)."""
+    """Everything the world needs (SI); `PlantParams.plant_config` builds it from parameters."""
 
-    geometry: RoverGeometry = field(default_factory=uniform_rover)
-    gravity_mps2: float = 1e-4 * STANDARD_GRAVITY_MPS2
-    deploy: str = 'A'
-    motor: DCMotor = field(default_factory=DCMotor)
-    drive: str = 'current'
-    thermal: ThermalParams = field(default_factory=ThermalParams)
-    passive: bool = False
+    geometry: RoverGeometry
+    gravity_mps2: float
+    deploy: str
+    motor: DCMotor
+    drive: str
+    thermal: ThermalParams
+    passive: bool
+    seed: int
+    gyro: SensorNoise           # rad/s
+    accel: SensorNoise          # m/s^2
+    sun: SensorNoise            # rad
+    encoder: SensorNoise        # rad; rate noise std 0.1 std / dt [rad/s]
+    thermometer: SensorNoise    # K
     rtol: float = 1e-6
-    seed: int = 1
-    gyro: SensorNoise = SensorNoise(std=1e-4, bias=2e-4)          # rad/s
-    accel: SensorNoise = SensorNoise(std=2e-5, bias=0.0)          # m/s^2
-    sun: SensorNoise = SensorNoise(std=math.radians(0.5))         # rad
-    encoder: SensorNoise = SensorNoise(std=1e-4)                  # rad (rate: rad/s, same std / dt)
-    thermometer: SensorNoise = SensorNoise(std=0.05)              # K
 
     def __post_init__(self) -> None:
         if self.drive not in ('current', 'voltage'):
             raise ParameterError(f"drive = {self.drive!r} is not one of 'current', 'voltage'")
         if not (math.isfinite(self.gravity_mps2) and self.gravity_mps2 > 0):
             raise ParameterError(f'gravity = {self.gravity_mps2!r} m/s^2 is outside the allowed range (0, inf)')
+
+
+_TABLE1 = ThermalParams()
+
+
+@dataclass(frozen=True)
+class PlantParams:
+    """The world's own parameters (the rover and motor come from RoverDescription and MotorModel):
+    the thermal design and environment (Table 1 defaults from `ThermalParams`), the sensors'
+    noise, the seed."""
+
+    radiator_side_m: float = spec(_TABLE1.radiator_side_m, 'side L_E of the radiator face B1', 'm',
+                                  lo=0.0, lo_open=True, name='le_m')
+    internal_heat_w: float = spec(_TABLE1.internal_heat_w, 'internal heat Q_R', 'W', lo=0.0, name='qr_w')
+    heat_capacity_j_per_k: float = spec(_TABLE1.heat_capacity_j_per_k, 'heat capacity C of the rover', 'J/K',
+                                        lo=0.0, lo_open=True)
+    ground_temp_k: float = spec(celsius(_TABLE1.ground_temp_k), 'temperature of the asteroid surface', edge=DEGC,
+                                lo=-273.15, lo_open=True, name='surface_temp_c')
+    initial_temp_k: float = spec(celsius(_TABLE1.initial_temp_k), 'initial temperature of the rover', edge=DEGC,
+                                 lo=-273.15, lo_open=True, name='initial_temp_c')
+    passive: bool = spec(False, 'the passive rover: radiator always exposed (no lid)')
+    seed: int = spec(1, 'seed of the sensor noise', lo=0)
+    gyro_noise_std: float = spec(1e-4, 'gyro white noise', 'rad/s', lo=0.0)
+    gyro_bias: float = spec(2e-4, 'gyro constant bias', 'rad/s')
+    accel_noise_std: float = spec(2e-5, 'accelerometer white noise', 'm/s^2', lo=0.0)
+    accel_bias: float = spec(0.0, 'accelerometer constant bias', 'm/s^2')
+    sun_noise_std_rad: float = spec(0.5, 'sun-sensor white noise', edge=DEG, lo=0.0)
+    encoder_noise_std: float = spec(1e-4, 'hinge encoder white noise (rate: 0.1 std / dt)', 'rad', lo=0.0)
+    temperature_noise_std: float = spec(0.05, 'thermometer white noise', 'K', lo=0.0)
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+
+    def plant_config(self, rover: RoverDescription, motor: MotorModel) -> PlantConfig:
+        """The world of this rover, motor and environment."""
+        thermal = _TABLE1.with_(radiator_side_m=self.radiator_side_m, internal_heat_w=self.internal_heat_w,
+                                heat_capacity_j_per_k=self.heat_capacity_j_per_k, ground_temp_k=self.ground_temp_k,
+                                initial_temp_k=self.initial_temp_k, sun_elevation_rad=rover.sun_elevation_rad,
+                                sun_azimuth_rad=rover.sun_azimuth_rad)
+        return PlantConfig(
+            geometry=uniform_rover(rover.mass_kg, rover.width_m, rover.height_m, rover.ratio_h),
+            gravity_mps2=rover.gravity_mps2, deploy=rover.deploy, motor=dc_motor(motor), drive=motor.drive,
+            thermal=thermal, passive=self.passive, seed=self.seed,
+            gyro=SensorNoise(self.gyro_noise_std, self.gyro_bias),
+            accel=SensorNoise(self.accel_noise_std, self.accel_bias), sun=SensorNoise(self.sun_noise_std_rad),
+            encoder=SensorNoise(self.encoder_noise_std), thermometer=SensorNoise(self.temperature_noise_std))
+
+
+def dc_motor(m: MotorModel) -> DCMotor:
+    """The simulated DC motor of the data sheet the driver knows."""
+    return DCMotor(stall_torque_nm=m.stall_torque_nm, no_load_speed_rpm=m.no_load_speed_rpm,
+                   torque_constant_nm_per_a=m.torque_constant_nm_per_a, gear_ratio=m.gear_ratio,
+                   supply_voltage_v=m.supply_voltage_v, gear_efficiency=m.gear_efficiency)
 
 
 @dataclass
@@ -93,15 +152,11 @@ class PlantCore:
         self.cfg = cfg
         self.duty = 0.0
         self.enable = False
-        hop_cfg = HopConfig(geometry=cfg.geometry, push_law=self._torque, flight_law=self._torque,
-                            gravity_mps2=cfg.gravity_mps2, deploy=cfg.deploy, rtol=cfg.rtol,
-                            reflected_inertia_kgm2=cfg.motor.reflected_inertia_kgm2 if cfg.drive == 'voltage' else 0.0)
-        self.sim = HopSimulation(hop_cfg)
-        self.sim.phase = 'world'
-        self.model = self.sim.model
+        self.model = TwoBodyModel(cfg.geometry, GroundContact(), cfg.gravity_mps2,
+                                  cfg.motor.reflected_inertia_kgm2 if cfg.drive == 'voltage' else 0.0)
+        self.dyn = ContactDynamics(self.model, self._torque, 'dae', cfg.rtol)
         self.y = initial_state(self.model, cfg.deploy)
-        for i, z in enumerate(self.model.corner_heights(self.y)):
-            self.sim.modes.mode[i] = 1 if z < 0 else 0
+        self.dyn.set_modes_from_heights(self.y)
         self.t_s = 0.0
         self.t_ns = 0
         self.temp_k = float(cfg.thermal.initial_temp_k)
@@ -130,23 +185,20 @@ class PlantCore:
         self.duty = duty if math.isfinite(duty) else 0.0
         self.enable = bool(enable) and math.isfinite(duty)
         t0 = self.t_s
-        from deprover_sim.hop.integrator import integrate
         touched = [z < CONTACT_SWITCH_M for z in self.model.corner_heights(self.y)]
 
-        def on_step(t: float, y: np.ndarray) -> str | None:
+        def latch_switches(t: float, y: np.ndarray) -> None:
             for i, z in enumerate(self.model.corner_heights(y)):
                 if z < CONTACT_SWITCH_M:
                     touched[i] = True
-            return self.sim.on_step(t, y)
 
-        res = integrate(self.sim.rhs, t0, self.y, t0 + dt_s, self.sim.tol, self.sim.guards, self.sim.on_event,
-                        on_step, h0=self._h, stats=self.sim.stats)
+        res = self.dyn.integrate(t0, self.y, t0 + dt_s, h0=self._h, on_step=latch_switches)
         self.touched = [bool(v) for v in touched]
-        self._h = max(1e-6, min(dt_s, 1e-3))
+        self._h = max(MIN_STEP_S, min(dt_s, MAX_FIRST_STEP_S))
         theta_mid = 0.5 * (self.y[5] + res.y[5])
         self.y = res.y
         self.t_s = t0 + dt_s
-        self.t_ns += int(round(dt_s * NS))
+        self.t_ns += seconds_to_ns(dt_s)
         # thermal: attitude and exposure from the simulated bodies over the step (midpoint)
         p = self.cfg.thermal
         exposure = 1.0 if self.cfg.passive else float(exposure_from_hinge(self.y[5] - self.y[2]))
@@ -162,8 +214,8 @@ class PlantCore:
 
     def _truth(self, exposure: float) -> Truth:
         y = self.y
-        forces, tau = self.model.ground_forces(self.t_s, y, self.sim.modes, self._torque)
-        dy = self.model.dae_rhs(self.t_s, y, self.sim.modes, self._torque)
+        forces, tau = self.model.ground_forces(self.t_s, y, self.dyn.modes, self._torque)
+        dy = self.model.dae_rhs(self.t_s, y, self.dyn.modes, self._torque)
         heights = self.model.corner_heights(y)
         return Truth(
             t_ns=self.t_ns, body_a=tuple(float(v) for v in (y[0], y[1], y[2], y[6], y[7], y[8])),

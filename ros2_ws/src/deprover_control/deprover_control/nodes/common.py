@@ -8,13 +8,16 @@ from collections.abc import Callable
 import rclpy
 from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from deprover_control.events import CoreEvent
+from deprover_control.params import ConfigError, Spec, from_values, parameter_names, specs
+from deprover_control.units import NS_PER_S
 from deprover_msgs.msg import Event
-
-NS = 1_000_000_000
 
 SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.BEST_EFFORT,
                         durability=DurabilityPolicy.VOLATILE)
@@ -38,36 +41,63 @@ def sensor_qos(reliable: bool) -> QoSProfile:
 
 
 def to_ns(stamp: TimeMsg) -> int:
-    return int(stamp.sec) * NS + int(stamp.nanosec)
+    return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
 
 
 def to_stamp(t_ns: int) -> TimeMsg:
-    return TimeMsg(sec=int(t_ns // NS), nanosec=int(t_ns % NS))
+    return TimeMsg(sec=int(t_ns // NS_PER_S), nanosec=int(t_ns % NS_PER_S))
 
 
-def param(node: Node, name: str, default, lo: float | None = None, hi: float | None = None,
-          choices: tuple | None = None, lo_open: bool = False, hi_open: bool = False):
-    """Declare a parameter and return its value, validated (ParameterError names it and the range)."""
-    value = node.declare_parameter(name, default).value
-    if choices is not None:
-        if value not in choices:
-            raise ParameterError(f'parameter {name} = {value!r} is not one of {", ".join(map(repr, choices))}')
-        return value
-    if isinstance(default, bool):
-        if not isinstance(value, bool):
-            raise ParameterError(f'parameter {name} = {value!r} must be true or false')
-        return value
-    if isinstance(default, (int, float)):
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise ParameterError(f'parameter {name} = {value!r} must be a finite number')
-        bad_lo = lo is not None and (value <= lo if lo_open else value < lo)
-        bad_hi = hi is not None and (value >= hi if hi_open else value > hi)
-        if bad_lo or bad_hi:
-            lb, rb = ('(' if lo_open else '['), (')' if hi_open else ']')
-            raise ParameterError(f'parameter {name} = {value!r} is outside the allowed range '
-                                 f'{lb}{"-inf" if lo is None else f"{lo:g}"}, {"inf" if hi is None else f"{hi:g}"}{rb}')
-        return float(value) if isinstance(default, float) else int(value)
-    return value
+def _descriptor(s: Spec) -> ParameterDescriptor:
+    """The ROS descriptor of one parameter: type, description with unit and range, read only.
+
+    Numbers are declared with dynamic typing so that an integer given for a float parameter
+    (YAML `10` for `10.0`) is accepted; `params.from_values` checks the type and the range."""
+    desc = f'{s.description} [{s.unit or "-"}], {s.range_text()}'
+    d = ParameterDescriptor(description=desc, read_only=True)
+    if s.kind in (int, float):
+        d.dynamic_typing = True
+        lo = -math.inf if s.lo is None else s.lo
+        hi = math.inf if s.hi is None else s.hi
+        if s.kind is int:
+            big = 2 ** 62
+            d.integer_range = [IntegerRange(from_value=int(max(lo, -big)), to_value=int(min(hi, big)), step=1)]
+        else:
+            d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+    else:
+        d.type = ParameterType.PARAMETER_BOOL if s.kind is bool else ParameterType.PARAMETER_STRING
+    return d
+
+
+def declare(node: Node, cls, **fixed):
+    """Declare every parameter of the config dataclass `cls` on `node` and return the instance
+    built from their values (plus the `fixed` non-parameter fields). ParameterError names the
+    first invalid parameter and its allowed range."""
+    values = {}
+    for _, s in specs(cls):
+        if not node.has_parameter(s.name):
+            try:
+                node.declare_parameter(s.name, s.default, _descriptor(s))
+            except (InvalidParameterValueException, InvalidParameterTypeException) as err:
+                override = node._parameter_overrides.get(s.name)     # what the user gave
+                value = override.value if override is not None else None
+                why = s.problem(value) or f'is invalid ({err})'
+                raise ParameterError(f'parameter {s.name} = {value!r} {why}') from None
+        values[s.name] = node.get_parameter(s.name).value
+    try:
+        return from_values(cls, values, **fixed)
+    except (ConfigError, ValueError) as err:
+        raise ParameterError(str(err)) from err
+
+
+def reject_unknown_parameters(node: Node, *classes) -> None:
+    """ParameterError if an override (params file or -p) names a parameter that none of the
+    config `classes` declares (rclpy would ignore it silently)."""
+    known = parameter_names(*classes) | {'use_sim_time'}
+    unknown = sorted(set(node._parameter_overrides) - known)   # rclpy keeps the overrides there
+    if unknown:
+        raise ParameterError(f'unknown parameter {unknown[0]} for node {node.get_name()} '
+                             f'(known: {", ".join(sorted(known))})')
 
 
 class Health:
@@ -89,15 +119,17 @@ class Health:
         self.stamp_fn: Callable[[], int] = lambda: node.get_clock().now().nanoseconds
         self.timer = node.create_timer(period_s, self.beat, clock=clock) if period_s > 0 else None
 
-    def event(self, severity: int, text: str) -> None:
+    def event(self, ev: CoreEvent) -> None:
+        """Publish one event (stamped with the node's `stamp_fn`) and log it."""
         self.event_id += 1
-        msg = Event(id=self.event_id, severity=severity, source=self.node.get_name(), text=text)
+        msg = Event(id=self.event_id, severity=int(ev.severity), source=self.node.get_name(), code=int(ev.code),
+                    value_names=[k for k, _ in ev.values], values=[float(v) for _, v in ev.values], text=ev.text)
         msg.header.stamp = to_stamp(self.stamp_fn())
         self.events.publish(msg)
-        if Event.WARNING_LO <= severity <= Event.FATAL:
-            self.node.get_logger().warning(text)
+        if Event.WARNING_LO <= ev.severity <= Event.FATAL:
+            self.node.get_logger().warning(ev.text)
         else:
-            self.node.get_logger().info(text)
+            self.node.get_logger().info(ev.text)
 
     def beat(self) -> None:
         self.counter += 1

@@ -4,57 +4,48 @@ Inputs: /attitude (estimate), /joint_states (encoder), /temperature. Per control
 estimate and encoder sample of the same stamp) it publishes one /deployment_cmd stamped with
 that tick. A 10 Hz sim-time timer checks for stale inputs (it keeps commanding SAFE when the
 ticks stop coming). Serves the Hop action (/hop) and the command service (/controller/command).
+Parameters: `ControllerConfig`, `RoverDescription` and `ControllerNodeSettings`.
 """
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.node import Node
 from rclpy.task import Future
 from sensor_msgs.msg import JointState, Temperature
 
-from deprover_control import controller as ctl
-from deprover_control.nodes.common import (COMMAND_QOS, STATE_QOS, Health, ParameterError, param, run_node,
-                                           sensor_qos, to_ns, to_stamp)
-from deprover_control.thermal_law import LawConfig
-from deprover_control.ticks import TickAssembler
+from deprover_control.controller import ControllerConfig, HopOutcome, Inputs, Output, ThermalControllerCore
+from deprover_control.enums import ControllerStateId, EventCode, MotorMode, Phase, Severity
+from deprover_control.events import CoreEvent
+from deprover_control.nodes.common import (COMMAND_QOS, STATE_QOS, Health, declare, reject_unknown_parameters,
+                                           run_node, sensor_qos, to_ns, to_stamp)
+from deprover_control.params import spec
+from deprover_control.rover import RoverDescription
+from deprover_control.ticks import Tick, TickAssembler
+from deprover_control.units import NS_PER_S, kelvin
 from deprover_msgs.action import Hop
-from deprover_msgs.msg import AttitudeEstimate, ControllerState, DeploymentCommand, Event
+from deprover_msgs.msg import AttitudeEstimate, ControllerState, DeploymentCommand
 from deprover_msgs.srv import Command
 
-ZERO_C = 273.15
+CHECK_PERIOD_S = 0.1               # stale-input check on sim time
+STATE_PERIOD_NS = NS_PER_S         # /controller/state at least this often (and on change)
+TICKS_STOPPED_NS = 200_000_000     # no tick for this long: the timer commands (SAFE still closes)
+
+
+@dataclass(frozen=True)
+class ControllerNodeSettings:
+    reliable_sensors: bool = spec(True, 'sensor topics reliable (lockstep: every tick must arrive)')
 
 
 class ThermalControllerNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__('thermal_controller', **kwargs)
-        th1 = math.radians(param(self, 'theta_th1_deg', 73.16, 0.0, 180.0, lo_open=True, hi_open=True))
-        th2 = math.radians(param(self, 'theta_th2_deg', 288.45, 180.0, 360.0, lo_open=True, hi_open=True))
-        t_min = param(self, 'temp_min_c', -30.0, -273.15, None, lo_open=True) + ZERO_C
-        try:
-            law = LawConfig(th1, th2, hysteresis_rad=math.radians(param(self, 'hysteresis_deg', 3.0, 0.0, 89.0)),
-                            cold_guard_k=t_min + param(self, 'cold_guard_margin_c', 10.0, 0.0, 100.0),
-                            cold_release_k=t_min + param(self, 'cold_release_margin_c', 15.0, 0.0, 100.0))
-            self.core = ctl.ThermalControllerCore(ctl.ControllerConfig(
-                law=law, temp_min_k=t_min,
-                temp_max_k=param(self, 'temp_max_c', 60.0, -273.15, None, lo_open=True) + ZERO_C,
-                safe_temp_max_k=param(self, 'safe_temp_max_c', 75.0, -273.15, None, lo_open=True) + ZERO_C,
-                safe_temp_min_k=param(self, 'safe_temp_min_c', -35.0, -273.15, None, lo_open=True) + ZERO_C,
-                attitude_stale_s=param(self, 'attitude_stale_s', 0.5, 0.0, None, lo_open=True),
-                temperature_stale_s=param(self, 'temperature_stale_s', 5.0, 0.0, None, lo_open=True),
-                max_hop_torque_nm=param(self, 'max_hop_torque_nm', 0.1, 0.0, None, lo_open=True),
-                speed_per_sqrt_torque=param(self, 'speed_per_sqrt_torque', 0.724, 0.0, None, lo_open=True),
-                escape_velocity_mps=param(self, 'escape_velocity_mps', 0.313, 0.0, None, lo_open=True),
-                close_margin_s=param(self, 'close_margin_s', 8.0, 0.0, None, lo_open=True),
-                settle_s=param(self, 'settle_s', 3.0, 0.0, None, lo_open=True),
-                max_push_s=param(self, 'max_push_s', 30.0, 0.0, None, lo_open=True),
-                lid_torque_nm=param(self, 'lid_torque_nm', 5e-3, 0.0, None, lo_open=True),
-                lid_rate_radps=param(self, 'lid_rate_radps', 1.0, 0.0, None, lo_open=True),
-                passive=param(self, 'passive', False)))
-        except ValueError as err:
-            raise ParameterError(str(err)) from err
-        reliable = param(self, 'reliable_sensors', True)
+        reject_unknown_parameters(self, ControllerConfig, RoverDescription, ControllerNodeSettings)
+        rover = declare(self, RoverDescription)
+        self.core = ThermalControllerCore(declare(self, ControllerConfig, rover=rover))
+        settings = declare(self, ControllerNodeSettings)
         self.health = Health(self)
         # events carry the stamp of the last control tick processed, so a replay of the bag
         # knows exactly between which ticks a goal or command arrived
@@ -62,14 +53,13 @@ class ThermalControllerNode(Node):
         self.cmd_pub = self.create_publisher(DeploymentCommand, '/deployment_cmd', COMMAND_QOS)
         self.state_pub = self.create_publisher(ControllerState, '/controller/state', STATE_QOS)
         self.create_subscription(AttitudeEstimate, '/attitude', self.on_attitude, STATE_QOS)
-        self.create_subscription(JointState, '/joint_states', self.on_joint, sensor_qos(reliable))
-        self.create_subscription(Temperature, '/temperature', self.on_temperature, sensor_qos(reliable))
+        self.create_subscription(JointState, '/joint_states', self.on_joint, sensor_qos(settings.reliable_sensors))
+        self.create_subscription(Temperature, '/temperature', self.on_temperature, sensor_qos(settings.reliable_sensors))
         self.create_service(Command, '/controller/command', self.on_command)
         self.action = ActionServer(self, Hop, '/hop', execute_callback=self.execute_hop,
                                    goal_callback=self.on_goal, cancel_callback=lambda gh: CancelResponse.REJECT)
-        self.create_timer(0.1, self.on_check)
+        self.create_timer(CHECK_PERIOD_S, self.on_check)
         self.ticks = TickAssembler(('attitude', 'joint'))
-        self.phase = ctl.ON_GROUND
         self.last_tick_ns = -1
         self.sequence = 0
         self.last_cmd: tuple | None = None
@@ -77,12 +67,11 @@ class ThermalControllerNode(Node):
         self.hop_future: Future | None = None
         self.goal_handle = None
         self.last_estimate: AttitudeEstimate | None = None
-        self.state_period_ns = 1_000_000_000
-        self.last_state_ns = -self.state_period_ns
+        self.last_state_ns = -STATE_PERIOD_NS
 
     # ---------------------------------------------------------------- inputs
     def on_temperature(self, msg: Temperature) -> None:
-        self.core.temperature(to_ns(msg.header.stamp), msg.temperature + ZERO_C)
+        self.core.temperature(to_ns(msg.header.stamp), kelvin(msg.temperature))
 
     def on_attitude(self, msg: AttitudeEstimate) -> None:
         self._add('attitude', msg)
@@ -94,17 +83,14 @@ class ThermalControllerNode(Node):
         for tick in self.ticks.add(channel, to_ns(msg.header.stamp), msg):
             self._tick(tick)
 
-    def _tick(self, tick) -> None:
+    def _tick(self, tick: Tick) -> None:
         est, joint = tick.inputs.get('attitude'), tick.inputs.get('joint')
-        x = ctl.Inputs(stamp_ns=tick.stamp_ns)
+        x = Inputs(stamp_ns=tick.stamp_ns)
         if est is not None:
             self.last_estimate = est
-            x.attitude_rad, x.rate_radps, x.phase = est.attitude_rad, est.rate_radps, est.phase
+            x.attitude_rad, x.rate_radps, x.phase = est.attitude_rad, est.rate_radps, Phase(est.phase)
             x.time_to_landing_s, x.time_since_liftoff_s = est.time_to_landing_s, est.time_since_liftoff_s
             x.liftoff_v = (est.liftoff_vx_mps, est.liftoff_vz_mps)
-            x.liftoff_event = self.phase == ctl.ON_GROUND and est.phase == ctl.IN_FLIGHT
-            x.touchdown_event = self.phase == ctl.IN_FLIGHT and est.phase == ctl.ON_GROUND
-            self.phase = est.phase
         if joint is not None and joint.position:
             x.hinge_rad = joint.position[0]
         self.last_tick_ns = tick.stamp_ns
@@ -115,39 +101,38 @@ class ThermalControllerNode(Node):
         out = self.core.check(now)
         # commands belong to ticks; only when the ticks have stopped (a dead estimator) does the
         # timer keep commanding, so that SAFE still closes the lid
-        stale_ticks = now - self.last_tick_ns > 200_000_000
-        self._emit(out, now, publish_command=stale_ticks)
+        self._emit(out, now, publish_command=now - self.last_tick_ns > TICKS_STOPPED_NS)
 
     # ---------------------------------------------------------------- outputs
-    def _emit(self, out: ctl.Output, stamp_ns: int, publish_command: bool = True) -> None:
-        for severity, text in out.events:
-            self.health.event(severity, text)
+    def _emit(self, out: Output, stamp_ns: int, publish_command: bool = True) -> None:
+        for ev in out.events:
+            self.health.event(ev)
         if publish_command:
             c = out.command
             key = (c.mode, c.target, c.max_torque_nm, c.max_rate_radps)
             if key != self.last_cmd:
                 self.sequence += 1
                 self.last_cmd = key
-            msg = DeploymentCommand(mode=c.mode, target=c.target, max_torque_nm=c.max_torque_nm,
+            msg = DeploymentCommand(mode=int(c.mode), target=c.target, max_torque_nm=c.max_torque_nm,
                                     max_rate_radps=c.max_rate_radps, sequence=self.sequence)
             msg.header.stamp = to_stamp(stamp_ns)
             self.cmd_pub.publish(msg)
-        state_key = (out.state, out.reason, self.core.law.theta_th1_rad, self.core.law.theta_th2_rad)
-        if state_key != self.last_state_pub or stamp_ns - self.last_state_ns >= self.state_period_ns:
+        law, cfg = self.core.law, self.core.cfg
+        state_key = (out.state, out.reason, law.theta_th1_rad, law.theta_th2_rad)
+        if state_key != self.last_state_pub or stamp_ns - self.last_state_ns >= STATE_PERIOD_NS:
             self.last_state_pub = state_key
             self.last_state_ns = stamp_ns
-            law = self.core.law
-            st = ControllerState(state=out.state, theta_th1_rad=float(law.theta_th1_rad),
+            st = ControllerState(state=int(out.state), theta_th1_rad=float(law.theta_th1_rad),
                                  theta_th2_rad=float(law.theta_th2_rad), hysteresis_rad=float(law.hysteresis_rad),
-                                 temp_max_k=self.core.cfg.temp_max_k, temp_min_k=self.core.cfg.temp_min_k,
-                                 hinge_target_rad=out.command.target if out.command.mode == 0 else math.nan,
-                                 hops_completed=self.core.hops_completed, reason=out.reason)
+                                 temp_max_k=cfg.temp_max_k, temp_min_k=cfg.temp_min_k,
+                                 hinge_target_rad=out.command.target if out.command.mode == MotorMode.POSITION
+                                 else math.nan, hops_completed=self.core.hops_completed, reason=out.reason)
             st.header.stamp = to_stamp(stamp_ns)
             self.state_pub.publish(st)
-        self.health.values = {'state': ctl.STATE_NAMES[out.state]}
+        self.health.values = {'state': ControllerStateId(out.state).name}
         if self.goal_handle is not None and self.core.hopping():
             est = self.last_estimate
-            fb = Hop.Feedback(controller_state=out.state,
+            fb = Hop.Feedback(controller_state=int(out.state),
                               time_since_liftoff_s=est.time_since_liftoff_s if est else math.nan,
                               attitude_rad=est.attitude_rad if est else math.nan)
             self.goal_handle.publish_feedback(fb)
@@ -156,18 +141,21 @@ class ThermalControllerNode(Node):
 
     # ---------------------------------------------------------------- hop action
     def on_goal(self, goal: Hop.Goal) -> GoalResponse:
-        ok, reason = self.core.request_hop(goal.mode, goal.torque_nm, goal.target_speed_mps, self.phase)
+        values = dict(mode=goal.mode, torque_nm=goal.torque_nm, target_speed_mps=goal.target_speed_mps)
+        ok, reason = self.core.request_hop(goal.mode, goal.torque_nm, goal.target_speed_mps)
         if not ok:
-            self.health.event(Event.WARNING_LO, f'hop goal rejected: {reason}')
+            self.health.event(CoreEvent.of(Severity.WARNING_LO, EventCode.HOP_GOAL_REJECTED,
+                                           f'hop goal rejected: {reason}', **values))
             return GoalResponse.REJECT
-        self.health.event(Event.COMMAND, f'hop goal accepted: mode {goal.mode}, torque {goal.torque_nm:g} N m, '
-                                         f'speed {goal.target_speed_mps:g} m/s')
+        self.health.event(CoreEvent.of(Severity.COMMAND, EventCode.HOP_GOAL_ACCEPTED,
+                                       f'hop goal accepted: mode {goal.mode}, torque {goal.torque_nm:g} N m, '
+                                       f'speed {goal.target_speed_mps:g} m/s', **values))
         self.hop_future = Future()
         return GoalResponse.ACCEPT
 
     async def execute_hop(self, goal_handle) -> Hop.Result:
         self.goal_handle = goal_handle
-        outcome: ctl.HopOutcome = await self.hop_future
+        outcome: HopOutcome = await self.hop_future
         self.goal_handle = None
         result = Hop.Result(success=outcome.success, flight_time_s=outcome.flight_time_s,
                             liftoff_speed_mps=outcome.liftoff_speed_mps, landing_x_m=outcome.landing_x_m,
@@ -180,9 +168,12 @@ class ThermalControllerNode(Node):
 
     # ---------------------------------------------------------------- command service
     def on_command(self, request: Command.Request, response: Command.Response) -> Command.Response:
-        status, message = self.core.service(request.opcode, list(request.args))
-        response.status, response.message = status, message
-        self.health.event(Event.COMMAND, f'command {request.opcode} {list(request.args)}: status {status}, {message}')
+        args = list(request.args)
+        status, message = self.core.service(request.opcode, args)
+        response.status, response.message = int(status), message
+        values = {'opcode': request.opcode, 'status': int(status), **{f'arg{i}': a for i, a in enumerate(args)}}
+        self.health.event(CoreEvent.of(Severity.COMMAND, EventCode.COMMAND_RECEIVED,
+                                       f'command {request.opcode} {args}: status {int(status)}, {message}', **values))
         now = self.get_clock().now().nanoseconds
         self._emit(self.core.check(now), now, publish_command=False)   # the next tick commands
         return response

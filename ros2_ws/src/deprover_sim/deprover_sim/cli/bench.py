@@ -60,7 +60,7 @@ def bench_thermal(repeat: int) -> dict:
 
 
 def bench_graph(repeat: int) -> dict:
-    from deprover_sim.system.bench_graph import graph_rtf_inprocess, graph_rtf_multiprocess, ring_roundtrips_per_s
+    from deprover_sim.cli.bench_graph import graph_rtf_inprocess, graph_rtf_multiprocess, ring_roundtrips_per_s
     ring = ring_roundtrips_per_s()
     inproc = graph_rtf_inprocess()
     multi = graph_rtf_multiprocess()
@@ -71,7 +71,7 @@ def bench_graph(repeat: int) -> dict:
 
 
 def bench_mission(repeat: int) -> dict:
-    from deprover_sim.system.bench_graph import mission_rtf, recorder_msgs_per_s
+    from deprover_sim.cli.bench_graph import mission_rtf, recorder_msgs_per_s
     out = recorder_msgs_per_s()
     out.update(mission_rtf())
     return out

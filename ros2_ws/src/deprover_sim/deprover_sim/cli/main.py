@@ -43,14 +43,20 @@ def _replay(args: argparse.Namespace) -> int:
 
     import yaml
 
-    from deprover_sim.mission.bag import BagError
+    from deprover_sim.recording.bag import BagError
     from deprover_sim.mission.replay import format_report, replay
     overrides = {}
     for item in args.set:
         key, sep, value = item.partition('=')
         if not sep or not key:
             raise UsageError(f'--set {item!r}: expected PARAM=VALUE')
-        overrides[key.strip()] = yaml.safe_load(value)
+        parsed = yaml.safe_load(value)
+        if isinstance(parsed, str):        # YAML 1.1 reads 1e9 as a string
+            try:
+                parsed = float(parsed)
+            except ValueError:
+                pass
+        overrides[key.strip()] = parsed
     try:
         report = replay(Path(args.bag), controller_overrides=overrides)
     except BagError as err:
@@ -73,7 +79,7 @@ def _analyze(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from deprover_sim.mission.analysis import analyze, format_summary, plot
-    from deprover_sim.mission.bag import BagError
+    from deprover_sim.recording.bag import BagError
     try:
         summary = analyze(Path(args.bag))
         if args.plots:

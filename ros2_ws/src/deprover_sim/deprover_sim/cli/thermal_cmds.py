@@ -9,9 +9,9 @@ import math
 
 import numpy as np
 
+from deprover_control.units import ZERO_C_K
 from deprover_sim.errors import ParameterError, UsageError
 
-ZERO_C = 273.15
 from deprover_sim.thermal.history import MAP_LE_M, MAP_QR_W, SWEEP_LE_M, SWEEP_QR_W  # noqa: E402
 
 # field of ThermalParams -> the command-line flag that sets it (for error messages)
@@ -46,10 +46,10 @@ def add_thermal_args(p: argparse.ArgumentParser, design: bool = True) -> None:
 def thermal_params(args: argparse.Namespace, **override):
     from deprover_sim.thermal.model import ThermalParams
     values = dict(radiator_side_m=getattr(args, 'le', 0.2), internal_heat_w=getattr(args, 'qr', 4.0),
-                  ground_temp_k=args.surface_temp_c + ZERO_C, sun_elevation_rad=math.radians(args.sun_elev_deg),
-                  sun_azimuth_rad=math.radians(args.sun_azimuth_deg), initial_temp_k=args.initial_temp_c + ZERO_C,
-                  tumble_rate_radps=math.radians(args.tumble_rate_deg), temp_max_k=args.t_max_c + ZERO_C,
-                  temp_min_k=args.t_min_c + ZERO_C, osr_emissivity=args.osr_emissivity,
+                  ground_temp_k=args.surface_temp_c + ZERO_C_K, sun_elevation_rad=math.radians(args.sun_elev_deg),
+                  sun_azimuth_rad=math.radians(args.sun_azimuth_deg), initial_temp_k=args.initial_temp_c + ZERO_C_K,
+                  tumble_rate_radps=math.radians(args.tumble_rate_deg), temp_max_k=args.t_max_c + ZERO_C_K,
+                  temp_min_k=args.t_min_c + ZERO_C_K, osr_emissivity=args.osr_emissivity,
                   osr_absorptivity=args.osr_absorptivity, ground_emissivity=args.ground_emissivity,
                   albedo=args.albedo, solar_flux_w_m2=args.solar_flux, heat_capacity_j_per_k=args.heat_capacity)
     values.update(override)
@@ -125,7 +125,7 @@ def cmd_thermal(args: argparse.Namespace) -> int:
     out.update(_figures_dict(run, params))
     if args.plot:
         from deprover_sim.thermal.plots import plot_histories
-        plot_histories(run.t_s, [run.temp_k - ZERO_C], [f'{args.model}, L_E = {args.le:g} m, Q_R = {args.qr:g} W'],
+        plot_histories(run.t_s, [run.temp_k - ZERO_C_K], [f'{args.model}, L_E = {args.le:g} m, Q_R = {args.qr:g} W'],
                        f'{args.model} rover: temperature history', args.t_min_c, args.t_max_c, args.plot)
         out['plot'] = args.plot
     lines = [f"thermal ({args.model}, L_E = {args.le:g} m, Q_R = {args.qr:g} W, {args.duration / 3600:g} h)",
@@ -169,7 +169,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
            'all_within_range': all(r['t_max_c'] <= args.t_max_c and r['t_min_c'] >= args.t_min_c for r in rows)}
     if args.plot:
         from deprover_sim.thermal.plots import plot_histories
-        plot_histories(run.t_s, [run.temp_k[:, i] - ZERO_C for i in range(len(values))], label, title,
+        plot_histories(run.t_s, [run.temp_k[:, i] - ZERO_C_K for i in range(len(values))], label, title,
                        args.t_min_c, args.t_max_c, args.plot)
         out['plot'] = args.plot
     lines = [title] + [f"  {r[key]:6.2f}: T max {r['t_max_c']:7.2f}, min {r['t_min_c']:7.2f}, final {r['t_final_c']:7.2f} "
@@ -213,7 +213,7 @@ def cmd_thresholds(args: argparse.Namespace) -> int:
     params = thermal_params(args)
     th1, th2 = thresholds(params)
     theta = np.radians(np.arange(0.0, 360.5, 1.0))
-    t_eq = np.asarray(equilibrium_temp_k(params, theta)) - ZERO_C
+    t_eq = np.asarray(equilibrium_temp_k(params, theta)) - ZERO_C_K
     terms = {k: float(v) for k, v in heat_terms_w(params, 0.0).items()}
     out = {'theta_th1_deg': math.degrees(th1), 'theta_th2_deg': math.degrees(th2),
            't_eq_facing_space_c': float(t_eq[0]), 't_eq_facing_surface_c': float(t_eq[180]),

@@ -21,10 +21,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from enum import IntEnum
 
 from deprover_sim.hop.geometry import check_positive, check_range
 
-FREE, STICK, SLIP = 0, 1, 2
+
+class ContactMode(IntEnum):
+    """Discrete contact state of one corner."""
+
+    FREE = 0        # off the ground
+    STICK = 1       # on the ground, anchored: tangential spring (eq. 4)
+    SLIP = 2        # on the ground, sliding: kinetic friction (eq. 5)
 
 
 @dataclass(frozen=True)
@@ -44,7 +51,7 @@ class GroundContact:
 
 
 def corner_force(contact: GroundContact, z: float, vx: float, vz: float, s: float,
-                 mode: int, slip_dir: float) -> tuple[float, float, float]:
+                 mode: ContactMode, slip_dir: float) -> tuple[float, float, float]:
     """(F_x, F_z, ds/dt) on one corner [N, N, m/s] for the current discrete mode."""
     if z >= 0.0:
         return 0.0, 0.0, 0.0
@@ -52,6 +59,6 @@ def corner_force(contact: GroundContact, z: float, vx: float, vz: float, s: floa
     fz = k * (-z) - c * vz
     if fz < 0.0:
         fz = 0.0
-    if mode == SLIP:
+    if mode == ContactMode.SLIP:
         return -slip_dir * contact.mu_dynamic * fz, fz, 0.0
     return -(k * s + c * vx), fz, vx

@@ -14,9 +14,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
+from deprover_control.rover import hinge_offsets
+from deprover_control.units import STANDARD_GRAVITY_MPS2  # noqa: F401  (one definition, re-exported)
 from deprover_sim.errors import ParameterError
 
-STANDARD_GRAVITY_MPS2 = 9.80665
 
 
 def check_positive(name: str, value: float, unit: str) -> float:
@@ -68,12 +69,12 @@ class RoverGeometry:
     @property
     def hinge_in_a(self) -> tuple[float, float]:
         """s_A: hinge P1 in A's body frame, from A's centre of mass [m]."""
-        return (0.5 * self.width_m, -0.5 * self.height_a_m)
+        return hinge_offsets(self.width_m, self.height_a_m, self.height_b_m)[0]
 
     @property
     def hinge_in_b(self) -> tuple[float, float]:
         """s_B: hinge P1 in B's body frame, from B's centre of mass [m]."""
-        return (0.5 * self.width_m, 0.5 * self.height_b_m)
+        return hinge_offsets(self.width_m, self.height_a_m, self.height_b_m)[1]
 
     def corners_a(self) -> tuple[tuple[float, float], ...]:
         """A's corners in its body frame: bottom-left, bottom-right, top-right, top-left [m]."""

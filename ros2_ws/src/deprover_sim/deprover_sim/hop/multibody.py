@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from deprover_sim.hop.contact import SLIP, GroundContact, corner_force
+from deprover_sim.hop.contact import ContactMode, GroundContact, corner_force
 from deprover_sim.hop.geometry import RoverGeometry
 from deprover_sim.hop.motor import TorqueLaw
 
@@ -56,14 +56,14 @@ def rot(phi: float, v: Sequence[float]) -> tuple[float, float]:
 
 @dataclass
 class ContactModes:
-    """Discrete contact state per corner: mode (FREE/STICK/SLIP) and slip direction (+-1)."""
+    """Discrete contact state per corner: mode and slip direction (+-1)."""
 
-    mode: list[int]
+    mode: list[ContactMode]
     slip_dir: list[float]
 
     @classmethod
     def initial(cls) -> 'ContactModes':
-        return cls([0] * N_CORNERS, [0.0] * N_CORNERS)
+        return cls([ContactMode.FREE] * N_CORNERS, [0.0] * N_CORNERS)
 
     def copy(self) -> 'ContactModes':
         return ContactModes(list(self.mode), list(self.slip_dir))
@@ -241,6 +241,23 @@ class TwoBodyModel:
         """Reduced state from a DAE state (B's coordinates, hinge angle and rate)."""
         return np.array([y[3], y[4], y[5], y[5] - y[2], y[9], y[10], y[11], y[11] - y[8], *y[12:20]])
 
+    def reduced_jacobian(self, phi_a: float, phi_b: float) -> np.ndarray:
+        """J: body velocities (v_A, omega_A, v_B, omega_B) = J qd_r for q_r = (x_B, z_B, phi_B, theta)."""
+        ua, ub = rot(phi_a, self.sa), rot(phi_b, self.sb)
+        return np.array([
+            [1.0, 0.0, ua[1] - ub[1], -ua[1]],
+            [0.0, 1.0, ub[0] - ua[0], ua[0]],
+            [0.0, 0.0, 1.0, -1.0],
+            [1.0, 0.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0, 0.0]])
+
+    def mass_matrix(self) -> np.ndarray:
+        """M of the Cartesian coordinates, with the reflected rotor inertia on the hinge [SI]."""
+        m = np.diag([self.ma, self.ma, self.ja + self.jr, self.mb, self.mb, self.jb + self.jr])
+        m[2, 5] = m[5, 2] = -self.jr
+        return m
+
     def reduced_rhs(self, t: float, yr: np.ndarray, modes: ContactModes, torque_law: TorqueLaw) -> np.ndarray:
         """dy/dt of the reduced state y = [q_r(4), qd_r(4), s(8)]."""
         y = self.full_from_reduced(yr)
@@ -249,19 +266,18 @@ class TwoBodyModel:
         pa, pb = q[2], q[5]
         wa, wb = v[2], v[5]
         ua, ub = rot(pa, self.sa), rot(pb, self.sb)
-        jac = np.array([
-            [1.0, 0.0, ua[1] - ub[1], -ua[1]],
-            [0.0, 1.0, ub[0] - ua[0], ua[0]],
-            [0.0, 0.0, 1.0, -1.0],
-            [1.0, 0.0, 0.0, 0.0],
-            [0.0, 1.0, 0.0, 0.0],
-            [0.0, 0.0, 1.0, 0.0]])
+        jac = self.reduced_jacobian(pa, pb)
         c_acc = np.array([-wb * wb * ub[0] + wa * wa * ua[0], -wb * wb * ub[1] + wa * wa * ua[1], 0, 0, 0, 0])
-        m = np.diag([self.ma, self.ma, self.ja + self.jr, self.mb, self.mb, self.jb + self.jr])
-        m[2, 5] = m[5, 2] = -self.jr
+        m = self.mass_matrix()
         mr = jac.T @ m @ jac
         qdd = np.linalg.solve(mr, jac.T @ (np.array(f) - m @ c_acc))
         return np.concatenate([yr[4:8], qdd, ds])
+
+    def hinge_inertia(self, theta_rad: float) -> float:
+        """Effective inertia of the hinge coordinate of the free rover at hinge angle theta:
+        1 / (M_r^-1)[theta, theta] with M_r = J^T M J [kg m^2] (independent of the attitude)."""
+        jac = self.reduced_jacobian(-theta_rad, 0.0)
+        return 1.0 / float(np.linalg.inv(jac.T @ self.mass_matrix() @ jac)[3, 3])
 
     # ------------------------------------------------------------------------ kinematics
     def corner_kinematics(self, y: Sequence[float]) -> list[tuple[float, float, float, float]]:

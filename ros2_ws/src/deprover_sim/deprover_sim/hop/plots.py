@@ -8,6 +8,7 @@ import matplotlib
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 
+from deprover_control.units import STANDARD_GRAVITY_MPS2  # noqa: E402
 from deprover_sim.hop.simulation import HopResult  # noqa: E402
 
 
@@ -92,7 +93,7 @@ def plot_experiments(study: dict, path: str) -> None:
         for name, m in e['models'].items():
             ax.plot(m['travel_t_s'], [d * 1e3 for d in m['travel_distance_m']], label=f'sim: {name}')
         meas = e['measured']
-        g = study['gravity_g'] * 9.80665
+        g = study['gravity_g'] * STANDARD_GRAVITY_MPS2
         ts = [i * study['duration_s'] / 100 for i in range(101)]
         ax.plot(ts, [math.hypot(meas['vhx_mps'] * t, meas['vhz_mps'] * t - 0.5 * g * t * t) * 1e3 for t in ts],
                 'k--', label='experiment: ballistic from Table 5 v_h')

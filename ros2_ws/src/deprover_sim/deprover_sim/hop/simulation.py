@@ -22,26 +22,47 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from enum import Enum
 from typing import Literal
 
 import numpy as np
 from scipy.optimize import brentq
 
 from deprover_sim.errors import ParameterError
-from deprover_sim.hop.contact import FREE, SLIP, STICK, GroundContact
+from deprover_sim.hop.contact import GroundContact
+from deprover_sim.hop.dynamics import ContactDynamics
 from deprover_sim.hop.geometry import STANDARD_GRAVITY_MPS2, RoverGeometry, check_positive, check_range
-from deprover_sim.hop.integrator import Stats, Tolerances, integrate
 from deprover_sim.hop.motor import TorqueLaw, constant_torque, pd_to_angle
-from deprover_sim.hop.multibody import N_CORNERS, ContactModes, TwoBodyModel
+from deprover_sim.hop.multibody import N_CORNERS, TwoBodyModel
 
-SLIP_REVERSAL_MPS = 1e-5      # slip -> stick once the sliding velocity reverses by this much
 SETTLED_RADPS = 1e-4          # hinge settled: |thetad| below this ...
 SETTLED_FOR_S = 0.1           # ... for this long (a relative equilibrium: spin + hinge load).
 # Freezing the hinge then changes nothing of the centre-of-mass parabola (internal motion
-# cannot move it) and the spin by ~1e-6 relative; see test_flight_closed_form_matches_numeric.
+# cannot move it) and the spin by ~1e-6 relative; see test_closed_form_flight_matches_numerical_flight.
 REST_SPEED_MPS = 1e-6         # at rest: centre-of-mass speed below this ...
 REST_SPIN_RADPS = 1e-5        # ... and body rates below this
+REST_AFTER_S = 0.2            # ... not before this long after a touchdown
 STALL_S = 0.5                 # push phase at rest this long: the torque cannot move the rover
+
+
+class HopPhase(str, Enum):
+    """Phase of one hop (its value is what History.phase records)."""
+
+    PUSH = 'push'
+    FLIGHT = 'flight'
+    CONTACT = 'contact'
+
+
+class StopReason(str, Enum):
+    """Why one integration of a phase ended."""
+
+    END = 'end'                    # the time window ran out
+    LIFTOFF = 'liftoff'            # no corner touches the ground any more
+    TOUCHDOWN = 'touchdown'        # a corner touched the ground
+    SETTLED = 'settled'            # the hinge settled in flight: closed-form flight from here
+    REST = 'rest'                  # at rest on the ground
+    NO_LIFTOFF = 'no-liftoff'      # end of hinge travel reached and held without leaving the ground
+    STALLED = 'stalled'            # the push cannot move the rover
 
 
 @dataclass(frozen=True)
@@ -136,132 +157,74 @@ def initial_state(model: TwoBodyModel, deploy: str) -> np.ndarray:
 
 
 class HopSimulation:
-    """Runs the phases of one hop on the DAE (or reduced) model."""
+    """Runs the phases of one hop on the contact dynamics (DAE or reduced)."""
 
     def __init__(self, cfg: HopConfig) -> None:
         self.cfg = cfg
         self.model = TwoBodyModel(cfg.geometry, cfg.contact, cfg.gravity_mps2, cfg.reflected_inertia_kgm2)
-        self.modes = ContactModes.initial()
-        self.law = cfg.push_law
-        self.phase = 'push'
-        self.stats = Stats()
+        self.dyn = ContactDynamics(self.model, cfg.push_law, cfg.formulation, cfg.rtol)
+        self.phase = HopPhase.PUSH
         self.hist = History() if cfg.record else None
         self.side = 1.0 if cfg.deploy == 'A' else -1.0
-        k = cfg.contact
-        self.k, self.c, self.mu, self.mud = k.stiffness_n_per_m, k.damping_ns_per_m, k.mu_static, k.mu_dynamic
-        # One knob: absolute tolerances follow rtol (at the default rtol = 1e-6: 1 nm on
-        # positions and spring deflections, 10 nm/s on velocities and rad/s on rates). Against
-        # rtol = 1e-10 the nominal hop's speed differs by 3e-5 and its angle by 5e-4 deg.
-        scale_pos = 1e-3 * cfg.rtol
-        scale_vel = 1e-2 * cfg.rtol
-        ndof = 4 if cfg.formulation == 'reduced' else 6
-        self.tol = Tolerances(rtol=cfg.rtol, atol=np.array([scale_pos] * ndof + [scale_vel] * ndof + [scale_pos] * 8),
-                              h_max_s=0.05)
+        self.endstop_time = math.inf       # when the push reached the end of hinge travel
+        self.still_since = 0.0             # push phase: since when the rover is at rest
+        self.settle_since = math.inf       # flight phase: since when the hinge is settled
+        self.contact_start = 0.0           # contact phase: time of the touchdown
 
-    # ---------------------------------------------------------------- model plumbing
-    def _full(self, y: np.ndarray) -> np.ndarray:
-        return self.model.full_from_reduced(y) if self.cfg.formulation == 'reduced' else y
-
-    def _own(self, y_full: np.ndarray) -> np.ndarray:
-        return self.model.reduced_from_full(y_full) if self.cfg.formulation == 'reduced' else y_full
-
-    def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
-        if self.cfg.formulation == 'reduced':
-            return self.model.reduced_rhs(t, y, self.modes, self.law)
-        return self.model.dae_rhs(t, y, self.modes, self.law)
-
-    def _s_slice(self) -> slice:
-        return slice(8, 16) if self.cfg.formulation == 'reduced' else slice(12, 20)
+    @property
+    def stats(self):
+        return self.dyn.stats
 
     # ---------------------------------------------------------------- events
-    def guards(self, t: float, y: np.ndarray) -> np.ndarray:
-        """Per-corner stick/slip guards, then the phase guard (lift-off / touchdown / end stop)."""
-        yf = self._full(y)
-        s = yf[12:20]
-        g = np.ones(N_CORNERS + 2)
-        kin = self.model.corner_kinematics(yf)
-        pen = -1.0
-        zmin = math.inf
-        for i, (x, z, vx, vz) in enumerate(kin):
-            zmin = min(zmin, z)
-            if z < 0.0:
-                pen = max(pen, -z)
-                if self.modes.mode[i] == SLIP:
-                    g[i] = vx * self.modes.slip_dir[i] + SLIP_REVERSAL_MPS
-                else:
-                    fz = max(0.0, self.k * (-z) - self.c * vz)
-                    g[i] = self.mu * fz - abs(self.k * s[i] + self.c * vx)
-        pen = max(pen, -zmin)
-        if self.phase == 'world':
-            pass                          # free-running world (the plant node): no phase events
-        elif self.phase in ('push', 'contact'):
-            g[N_CORNERS] = pen            # > 0 while some corner penetrates; < 0 once all clear
-        else:
-            g[N_CORNERS] = zmin           # > 0 in flight; < 0 at touchdown
-        if self.phase == 'push' and self.law is self.cfg.push_law:
-            theta, _ = self.model.hinge(yf)
-            g[N_CORNERS + 1] = math.pi - theta
+    def phase_guards(self, t: float, y: np.ndarray, pen: float, zmin: float) -> np.ndarray:
+        """[phase guard (lift-off in push/contact, touchdown in flight), end of hinge travel]."""
+        g = np.ones(2)
+        g[0] = pen if self.phase in (HopPhase.PUSH, HopPhase.CONTACT) else zmin
+        if self.phase == HopPhase.PUSH and self.dyn.law is self.cfg.push_law:
+            theta, _ = self.model.hinge(self.dyn.full(y))
+            g[1] = math.pi - theta
         return g
 
-    def on_event(self, t: float, y: np.ndarray, triggered: np.ndarray) -> tuple[str | None, np.ndarray]:
-        yf = self._full(y)
-        kin = self.model.corner_kinematics(yf)
-        ss = self._s_slice()
-        for i in np.flatnonzero(triggered[:N_CORNERS]):
-            x, z, vx, vz = kin[i]
-            fz = max(0.0, self.k * (-z) - self.c * vz)
-            if self.modes.mode[i] == SLIP:        # slip -> stick, keeping F_x continuous
-                d = self.modes.slip_dir[i]
-                self.modes.mode[i] = STICK
-                y[ss.start + i] = (d * self.mud * fz - self.c * vx) / self.k
-            else:                                 # stick -> slip
-                self.modes.mode[i] = SLIP
-                self.modes.slip_dir[i] = math.copysign(1.0, self.k * y[ss.start + i] + self.c * vx)
-        if triggered[N_CORNERS + 1]:              # end of hinge travel during the push
-            self.law = self.cfg.flight_law
+    def on_phase_event(self, t: float, y: np.ndarray, triggered: np.ndarray) -> str | None:
+        if triggered[1]:                          # end of hinge travel during the push
+            self.dyn.law = self.cfg.flight_law
             self.endstop_time = t
-        if triggered[N_CORNERS]:
-            return ('liftoff' if self.phase in ('push', 'contact') else 'touchdown'), y
-        return None, y
+        if triggered[0]:
+            return StopReason.LIFTOFF if self.phase in (HopPhase.PUSH, HopPhase.CONTACT) else StopReason.TOUCHDOWN
+        return None
 
     def on_step(self, t: float, y: np.ndarray) -> str | None:
-        yf = self._full(y)
-        ss = self._s_slice()
-        for i, z in enumerate(self.model.corner_heights(yf)):
-            if z >= 0.0 and self.modes.mode[i] != FREE:
-                self.modes.mode[i] = FREE
-                y[ss.start + i] = 0.0
-            elif z < 0.0 and self.modes.mode[i] == FREE:
-                self.modes.mode[i] = STICK
+        yf = self.dyn.full(y)
         if self.hist is not None:
             self._record(t, yf)
-        if self.phase == 'flight':
+        if self.phase == HopPhase.FLIGHT:
             _, thd = self.model.hinge(yf)
             if abs(thd) >= SETTLED_RADPS:
                 self.settle_since = math.inf
             elif self.settle_since == math.inf:
                 self.settle_since = t
             elif t - self.settle_since >= SETTLED_FOR_S:
-                return 'settled'
-        elif self.phase == 'contact':
-            _, _, vx, vz = self.model.com(yf)
-            if (t - self.contact_start > 0.2 and math.hypot(vx, vz) < REST_SPEED_MPS
-                    and abs(yf[8]) < REST_SPIN_RADPS and abs(yf[11]) < REST_SPIN_RADPS):
-                return 'rest'
-        elif self.phase == 'push':
-            if self.law is not self.cfg.push_law and t - self.endstop_time > self.cfg.push_hold_s:
-                return 'no-liftoff'
-            _, _, vx, vz = self.model.com(yf)
-            if math.hypot(vx, vz) < REST_SPEED_MPS and abs(yf[8]) < REST_SPIN_RADPS and abs(yf[11]) < REST_SPIN_RADPS:
+                return StopReason.SETTLED
+        elif self.phase == HopPhase.CONTACT:
+            if t - self.contact_start > REST_AFTER_S and self._at_rest(yf):
+                return StopReason.REST
+        elif self.phase == HopPhase.PUSH:
+            if self.dyn.law is not self.cfg.push_law and t - self.endstop_time > self.cfg.push_hold_s:
+                return StopReason.NO_LIFTOFF
+            if self._at_rest(yf):
                 if t - self.still_since > STALL_S:
-                    return 'stalled'
+                    return StopReason.STALLED
             else:
                 self.still_since = t
         return None
 
+    def _at_rest(self, yf: np.ndarray) -> bool:
+        _, _, vx, vz = self.model.com(yf)
+        return math.hypot(vx, vz) < REST_SPEED_MPS and abs(yf[8]) < REST_SPIN_RADPS and abs(yf[11]) < REST_SPIN_RADPS
+
     def _record(self, t: float, yf: np.ndarray) -> None:
         h = self.hist
-        forces, tau = self.model.ground_forces(t, yf, self.modes, self.law)
+        forces, tau = self.model.ground_forces(t, yf, self.dyn.modes, self.dyn.law)
         x, z, vx, vz = self.model.com(yf)
         h.t.append(t)
         h.com_x.append(self.side * x)
@@ -272,25 +235,22 @@ class HopSimulation:
         h.ground_fz.append(sum(f[1] for f in forces))
         h.hinge_rad.append(float(yf[5] - yf[2]))
         h.torque_nm.append(tau)
-        h.phase.append(self.phase)
+        h.phase.append(self.phase.value)
 
     def _run(self, t: float, y: np.ndarray, t_end: float) -> tuple[float, np.ndarray, str]:
-        res = integrate(self.rhs, t, y, t_end, self.tol, self.guards, self.on_event, self.on_step,
-                        h0=1e-4, stats=self.stats)
+        res = self.dyn.integrate(t, y, t_end, h0=1e-4, extra_guards=self.phase_guards,
+                                 on_extra_event=self.on_phase_event, on_step=self.on_step)
         return res.t, res.y, res.reason
 
     # ---------------------------------------------------------------- the hop
     def run(self) -> HopResult:
         cfg = self.cfg
-        y = self._own(initial_state(self.model, cfg.deploy))
-        for i, z in enumerate(self.model.corner_heights(self._full(y))):
-            self.modes.mode[i] = STICK if z < 0 else FREE
-        self.endstop_time = math.inf
-        self.still_since = 0.0
+        y = self.dyn.own(initial_state(self.model, cfg.deploy))
+        self.dyn.set_modes_from_heights(y)
         t, y, reason = self._run(0.0, y, min(cfg.max_push_s, cfg.max_time_s))
-        if reason != 'liftoff':
+        if reason != StopReason.LIFTOFF:
             return self._result(HopResult(hopped=False))
-        yf = self._full(y)
+        yf = self.dyn.full(y)
         x0, z0, vx, vz = self.model.com(yf)
         out = HopResult(hopped=True, liftoff_time_s=t, vx_mps=self.side * vx, vz_mps=vz,
                         speed_mps=math.hypot(vx, vz),
@@ -305,14 +265,14 @@ class HopSimulation:
             out.hopped = False
         out.lifted_off = True
         t_lift = t
-        self.law = cfg.flight_law
+        self.dyn.law = cfg.flight_law
         first = True
         while True:
             t, y, touched = self._fly(t, y)
             if not touched:
                 break
             if first:
-                xf, _, _, _ = self.model.com(self._full(y))
+                xf, _, _, _ = self.model.com(self.dyn.full(y))
                 out.touchdown_time_s = t
                 out.flight_time_s = t - t_lift
                 out.distance_m = self.side * (xf - x0)
@@ -321,35 +281,32 @@ class HopSimulation:
                 out.bounces += 1
             if not cfg.to_rest or out.bounces >= cfg.max_bounces:
                 break
-            self.phase = 'contact'
+            self.phase = HopPhase.CONTACT
             self.contact_start = t
             t, y, reason = self._run(t, y, min(t + cfg.max_contact_s, cfg.max_time_s))
-            if reason != 'liftoff':
-                if reason == 'rest':
+            if reason != StopReason.LIFTOFF:
+                if reason == StopReason.REST:
                     out.rest_time_s = t
-                    out.rest_x_m = self.side * self.model.com(self._full(y))[0]
+                    out.rest_x_m = self.side * self.model.com(self.dyn.full(y))[0]
                 break
         return self._result(out)
 
     def _fly(self, t: float, y: np.ndarray) -> tuple[float, np.ndarray, bool]:
         """From lift-off to the next touchdown (True) or the end of the window (False):
         numerically, then in closed form once the hinge has settled."""
-        self.phase = 'flight'
+        self.phase = HopPhase.FLIGHT
         self.settle_since = math.inf
-        for i in range(N_CORNERS):
-            self.modes.mode[i] = FREE
-        y[self._s_slice()] = 0.0
+        self.dyn.release_all(y)
         t, y, reason = self._run(t, y, min(t + 1e6, self.cfg.max_time_s))
-        if reason == 'settled':
-            t_td, yf = rigid_flight(self.model, t, self._full(y))
+        if reason == StopReason.SETTLED:
+            t_td, yf = rigid_flight(self.model, t, self.dyn.full(y))
             if t_td > self.cfg.max_time_s:
                 return t, y, False
-            t, y = t_td, self._own(yf)
+            t, y = t_td, self.dyn.own(yf)
             if self.hist is not None:
                 self._record(t, yf)
             return t, y, True
-        return t, y, reason == 'touchdown'
-
+        return t, y, reason == StopReason.TOUCHDOWN
 
     def _result(self, out: HopResult) -> HopResult:
         out.rhs_evals = self.stats.rhs_evals
@@ -390,7 +347,8 @@ def rigid_flight(model: TwoBodyModel, t0: float, y: np.ndarray) -> tuple[float, 
         z = zc + vzc * dt - 0.5 * g * dt * dt + sa * off[:, 0] + ca * off[:, 1]
         return float(z.min())
 
-    # bracket: step in time so the body turns <= 0.05 rad and the COM falls <= 1 mm per sample
+    # bracket: sample so the body turns <= 0.05 rad per sample and the fall to 1 m below the
+    # ground takes >= 200 samples; the first sample below the ground brackets the touchdown
     t_fall = (vzc + math.sqrt(vzc * vzc + 2 * g * max(zc, 0.0) + 2 * g * 1.0)) / g
     dt_max = min(0.05 / max(abs(omega), 1e-12), t_fall / 200.0)
     n = int(math.ceil(t_fall / dt_max)) + 1
@@ -415,7 +373,7 @@ def rigid_flight(model: TwoBodyModel, t0: float, y: np.ndarray) -> tuple[float, 
         out[6 + 3 * k] = vxn - omega * r[1]
         out[6 + 3 * k + 1] = vzn + omega * r[0]
         out[6 + 3 * k + 2] = omega
-    # keep the hinge exactly where it was (rigid), then lift off z = 0 by a hair
+    # the hinge stays where it was (rigid); contact springs relaxed (every corner was free)
     out[12:20] = 0.0
     return t0 + dt, out
 
@@ -424,15 +382,7 @@ def hinge_inertia_in_flight(geometry: RoverGeometry, theta_rad: float = math.pi,
                             reflected_inertia_kgm2: float = 0.0) -> float:
     """Effective inertia of the hinge coordinate of the free two-body system [kg m^2]:
     1 / (M_r^-1)[theta, theta] of the reduced mass matrix at hinge angle theta."""
-    model = TwoBodyModel(geometry, GroundContact(), 1.0, reflected_inertia_kgm2)
-    ua = np.array([math.cos(-theta_rad) * geometry.hinge_in_a[0] - math.sin(-theta_rad) * geometry.hinge_in_a[1],
-                   math.sin(-theta_rad) * geometry.hinge_in_a[0] + math.cos(-theta_rad) * geometry.hinge_in_a[1]])
-    ub = np.array(geometry.hinge_in_b)
-    jac = np.array([[1.0, 0.0, ua[1] - ub[1], -ua[1]], [0.0, 1.0, ub[0] - ua[0], ua[0]], [0.0, 0.0, 1.0, -1.0],
-                    [1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]])
-    m = np.diag([model.ma, model.ma, model.ja + model.jr, model.mb, model.mb, model.jb + model.jr])
-    m[2, 5] = m[5, 2] = -model.jr
-    return 1.0 / float(np.linalg.inv(jac.T @ m @ jac)[3, 3])
+    return TwoBodyModel(geometry, GroundContact(), 1.0, reflected_inertia_kgm2).hinge_inertia(theta_rad)
 
 
 def flight_law_for(geometry: RoverGeometry, torque_limit_nm: float, target_rad: float = math.pi,

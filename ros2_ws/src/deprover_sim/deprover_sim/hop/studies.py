@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from deprover_control.units import escape_velocity_mps
 from deprover_sim.hop.geometry import (STANDARD_GRAVITY_MPS2, RoverGeometry, check_positive, check_range,
                                        prototype_rover, rover_with_aspect, uniform_rover)
 from deprover_sim.hop.motor import AngleServo, DCMotor, servo_motor_law
@@ -61,7 +62,7 @@ def _first_touchdown(params: RoverParams) -> HopResult:
 def escape_velocity(gravity_mps2: float, body_radius_m: float) -> float:
     """Escape velocity of a homogeneous sphere with the given surface gravity: sqrt(2 g R) [m/s]."""
     check_positive('body_radius', body_radius_m, 'm')
-    return math.sqrt(2.0 * gravity_mps2 * body_radius_m)
+    return escape_velocity_mps(gravity_mps2, body_radius_m)
 
 
 def point_row(key: str, value: float, r: HopResult) -> dict:

@@ -11,22 +11,22 @@ from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from deprover_sim.mission.bag import BagError
+from deprover_control.controller import ControllerConfig
+from deprover_control.enums import ControllerStateId, Phase, Severity
+from deprover_control.units import NS_PER_S, celsius
+from deprover_sim.recording.bag import BagError
+from deprover_sim.recording.reader import read_bag as _read
 
-STATE_NAMES = {0: 'CLOSED', 1: 'HOP', 2: 'OPEN', 3: 'CLOSE_BEFORE_LANDING', 4: 'SAFE', 5: 'FLIGHT_CLOSED'}
-SEVERITY_NAMES = {0: 'DIAGNOSTIC', 1: 'ACTIVITY_LO', 2: 'ACTIVITY_HI', 3: 'WARNING_LO', 4: 'WARNING_HI',
-                  5: 'FATAL', 6: 'COMMAND'}
-NS = 1_000_000_000
-TEMP_MAX_K, TEMP_MIN_K = 333.15, 243.15
+ANALYSED = ('/truth/rover_state', '/controller/state', '/events', '/deployment_cmd', '/motor/pwm')
 
 
 def _stamp(msg) -> int:
-    return int(msg.header.stamp.sec) * NS + int(msg.header.stamp.nanosec)
+    return int(msg.header.stamp.sec) * NS_PER_S + int(msg.header.stamp.nanosec)
 
 
 @dataclass
 class Recording:
-    """The parts of a bag the analysis uses, deserialised."""
+    """The parts of a bag the analysis uses, deserialised: (receive stamp, message) pairs."""
 
     truth: list = field(default_factory=list)
     states: list = field(default_factory=list)
@@ -36,33 +36,32 @@ class Recording:
     counts: dict = field(default_factory=dict)
     topics: dict = field(default_factory=dict)
 
+    def temperature_limits_k(self) -> tuple[float, float]:
+        """(min, max) allowable temperature: what the controller reported, else its defaults."""
+        if self.states:
+            m = self.states[0][1]
+            return m.temp_min_k, m.temp_max_k
+        cfg = ControllerConfig()
+        return cfg.temp_min_k, cfg.temp_max_k
+
 
 def read_bag(path: Path, topics: tuple[str, ...] | None = None) -> Recording:
-    """Read a mission bag; BagError (naming the path and the problem) if it is not one."""
-    from rosbags.highlevel import AnyReader
-    path = Path(path)
-    if not path.exists():
-        raise BagError(f'{path}: no such bag')
-    if not (path / 'metadata.yaml').exists():
-        raise BagError(f'{path}: not a rosbag2 bag (no metadata.yaml; was it closed?)')
-    rec = Recording()
-    want = {'/truth/rover_state': rec.truth, '/controller/state': rec.states, '/events': rec.events,
-            '/deployment_cmd': rec.commands, '/motor/pwm': rec.pwm}
-    try:
-        with AnyReader([path]) as reader:
-            rec.topics = {c.topic: c.msgtype for c in reader.connections}
-            rec.counts = Counter()
-            conns = [c for c in reader.connections if topics is None or c.topic in topics]
-            for conn, t_ns, raw in reader.messages(connections=conns):
-                rec.counts[conn.topic] += 1
-                if conn.topic in want:
-                    want[conn.topic].append((t_ns, reader.deserialize(raw, conn.msgtype)))
-    except BagError:
-        raise
-    except Exception as err:  # rosbags raises several types for damaged files
-        raise BagError(f'{path}: cannot read the bag ({type(err).__name__}: {err})') from err
-    rec.counts = dict(rec.counts)
-    return rec
+    """Read a mission bag (`topics`: only these; None: every topic, counted); BagError (naming
+    the path and the problem) if it is not one."""
+    wanted = ANALYSED if topics is None else tuple(t for t in ANALYSED if t in topics)
+    got = _read(Path(path), wanted, count_only=topics)
+    m = got.messages
+    return Recording(truth=m.get('/truth/rover_state', []), states=m.get('/controller/state', []),
+                     events=m.get('/events', []), commands=m.get('/deployment_cmd', []), pwm=m.get('/motor/pwm', []),
+                     counts=got.counts, topics=got.topics)
+
+
+def _state_name(state: int) -> str:
+    return ControllerStateId(state).name if state in tuple(ControllerStateId) else str(state)
+
+
+def _severity_name(severity: int) -> str:
+    return Severity(severity).name if severity in tuple(Severity) else str(severity)
 
 
 def _hops(rec: Recording) -> list[dict]:
@@ -70,14 +69,14 @@ def _hops(rec: Recording) -> list[dict]:
     truth = [m for _, m in rec.truth]
     starts, prev = [], None
     for _, m in rec.states:
-        if m.state == 1 and prev != 1:       # a transition into HOP starts a hop
+        if m.state == ControllerStateId.HOP and prev != ControllerStateId.HOP:   # entering HOP starts a hop
             starts.append(_stamp(m))
         prev = m.state
     hops = []
     for k, start in enumerate(starts):
         end = starts[k + 1] if k + 1 < len(starts) else math.inf
         seg = [m for m in truth if start <= _stamp(m) < end]
-        i_lift = next((i for i, m in enumerate(seg) if m.phase == 1), None)
+        i_lift = next((i for i, m in enumerate(seg) if m.phase == Phase.IN_FLIGHT), None)
         if i_lift is None:
             hops.append({'hop': k + 1, 'lifted_off': False})
             continue
@@ -85,16 +84,16 @@ def _hops(rec: Recording) -> list[dict]:
         n0 = lift.hops_completed
         i_td = next((i for i in range(i_lift, len(seg)) if seg[i].hops_completed > n0), None)
         vx, vz = lift.com_vx_mps, lift.com_vz_mps
-        hop = {'hop': k + 1, 'lifted_off': True, 'liftoff_time_s': _stamp(lift) / NS,
+        hop = {'hop': k + 1, 'lifted_off': True, 'liftoff_time_s': _stamp(lift) / NS_PER_S,
                'vx_mps': vx, 'vz_mps': vz, 'speed_mps': math.hypot(vx, vz),
                'hop_angle_deg': math.degrees(math.atan2(vx, vz))}
         if i_td is not None:
             td = seg[i_td]
-            hop.update({'flight_time_s': (_stamp(td) - _stamp(lift)) / NS,
+            hop.update({'flight_time_s': (_stamp(td) - _stamp(lift)) / NS_PER_S,
                         'distance_m': td.com_x_m - lift.com_x_m,
                         'landing_x_m': td.com_x_m,
                         'hinge_at_touchdown_deg': math.degrees(td.hinge_angle_rad),
-                        'landed_closed': abs(math.degrees(td.hinge_angle_rad)) < 5.0})
+                        'landed_closed': abs(td.hinge_angle_rad) <= ControllerConfig().closed_tolerance_rad})
         else:
             hop.update({'flight_time_s': None, 'distance_m': None, 'landed_closed': None})
         hops.append(hop)
@@ -102,14 +101,14 @@ def _hops(rec: Recording) -> list[dict]:
 
 
 def _state_times(rec: Recording, t_end_ns: int) -> dict[str, float]:
-    out: dict[str, float] = {name: 0.0 for name in STATE_NAMES.values()}
+    out: dict[str, float] = {s.name: 0.0 for s in ControllerStateId}
     changes = []
     for _, m in rec.states:
         s = _stamp(m)
         if not changes or changes[-1][1] != m.state:
             changes.append((s, m.state))
     for (t0, st), nxt in zip(changes, changes[1:] + [(t_end_ns, None)]):
-        out[STATE_NAMES.get(st, str(st))] += max(0, nxt[0] - t0) / NS
+        out[_state_name(st)] += max(0, nxt[0] - t0) / NS_PER_S
     return out
 
 
@@ -123,7 +122,7 @@ def _latency(rec: Recording) -> dict:
         s = _stamp(p)
         i = bisect.bisect_right(cmd_stamps, s) - 1
         if i >= 0:
-            lags.append((s - cmd_stamps[i]) / NS)
+            lags.append((s - cmd_stamps[i]) / NS_PER_S)
     if not lags:
         return {'samples': 0, 'mean_s': None, 'max_s': None}
     return {'samples': len(lags), 'mean_s': sum(lags) / len(lags), 'max_s': max(lags),
@@ -138,14 +137,15 @@ def analyze(path: Path) -> dict:
     truth = [m for _, m in rec.truth]
     t = [_stamp(m) for m in truth]
     temps = [m.temperature_k for m in truth]
-    dt = [(b - a) / NS for a, b in zip(t, t[1:])]
-    above = sum(d for d, k in zip(dt, temps[1:]) if k > TEMP_MAX_K)
-    below = sum(d for d, k in zip(dt, temps[1:]) if k < TEMP_MIN_K)
+    dt = [(b - a) / NS_PER_S for a, b in zip(t, t[1:])]
+    temp_min_k, temp_max_k = rec.temperature_limits_k()
+    above = sum(d for d, k in zip(dt, temps[1:]) if k > temp_max_k)
+    below = sum(d for d, k in zip(dt, temps[1:]) if k < temp_min_k)
     hops = _hops(rec)
     done = [h for h in hops if h.get('flight_time_s') is not None]
-    severities = Counter(SEVERITY_NAMES.get(m.severity, str(m.severity)) for _, m in rec.events)
+    severities = Counter(_severity_name(m.severity) for _, m in rec.events)
     return {
-        'sim_time_s': (t[-1] - t[0]) / NS,
+        'sim_time_s': (t[-1] - t[0]) / NS_PER_S,
         'hops_commanded': len(hops),
         'hops_completed': len(done),
         'distance_travelled_m': truth[-1].com_x_m - truth[0].com_x_m,
@@ -153,8 +153,8 @@ def analyze(path: Path) -> dict:
         'flight_times_s': [h['flight_time_s'] for h in done],
         'hop_speeds_mps': [h['speed_mps'] for h in hops if h.get('lifted_off')],
         'hop_angles_deg': [h['hop_angle_deg'] for h in hops if h.get('lifted_off')],
-        'temperature_min_c': min(temps) - 273.15,
-        'temperature_max_c': max(temps) - 273.15,
+        'temperature_min_c': celsius(min(temps)),
+        'temperature_max_c': celsius(max(temps)),
         'time_above_max_s': above,
         'time_below_min_s': below,
         'time_in_state_s': _state_times(rec, t[-1]),
@@ -172,21 +172,23 @@ def plot(path: Path, out_dir: Path) -> list[str]:
     import matplotlib.pyplot as plt
     rec = read_bag(path, topics=('/truth/rover_state', '/controller/state'))
     truth = [m for _, m in rec.truth]
-    t = [_stamp(m) / NS for m in truth]
+    t = [_stamp(m) / NS_PER_S for m in truth]
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     files = []
-    colors = {0: '#dddddd', 1: '#ffd27f', 2: '#9fd3ff', 3: '#ffb0b0', 4: '#ff6060', 5: '#c8c8ff'}
+    s = ControllerStateId
+    colors = {s.CLOSED: '#dddddd', s.HOP: '#ffd27f', s.OPEN: '#9fd3ff', s.CLOSE_BEFORE_LANDING: '#ffb0b0',
+              s.SAFE: '#ff6060', s.FLIGHT_CLOSED: '#c8c8ff'}
 
     def shade(ax):
         changes = []
         for _, m in rec.states:
             if not changes or changes[-1][1] != m.state:
-                changes.append((_stamp(m) / NS, m.state))
+                changes.append((_stamp(m) / NS_PER_S, m.state))
         for (t0, st), nxt in zip(changes, changes[1:] + [(t[-1], None)]):
             ax.axvspan(t0, nxt[0], color=colors.get(st, 'w'), alpha=0.5, lw=0)
         for st, c in colors.items():
-            ax.plot([], [], color=c, lw=6, label=STATE_NAMES[st])
+            ax.plot([], [], color=c, lw=6, label=_state_name(st))
 
     def save(fig, name):
         fig.tight_layout()
@@ -197,9 +199,10 @@ def plot(path: Path, out_dir: Path) -> list[str]:
 
     fig, ax = plt.subplots(figsize=(9, 4))
     shade(ax)
-    ax.plot(t, [m.temperature_k - 273.15 for m in truth], 'k', lw=1.2, label='temperature')
-    ax.axhline(60, color='r', ls='--', lw=1)
-    ax.axhline(-30, color='b', ls='--', lw=1)
+    ax.plot(t, [celsius(m.temperature_k) for m in truth], 'k', lw=1.2, label='temperature')
+    t_lo, t_hi = rec.temperature_limits_k()
+    ax.axhline(celsius(t_hi), color='r', ls='--', lw=1)
+    ax.axhline(celsius(t_lo), color='b', ls='--', lw=1)
     ax.set_xlabel('sim time [s]')
     ax.set_ylabel('temperature [degC]')
     ax.set_title('Rover temperature, controller state shaded')

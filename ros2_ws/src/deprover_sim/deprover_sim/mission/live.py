@@ -11,12 +11,15 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
-from deprover_control.nodes.common import COMMAND_QOS, STATE_QOS
+from deprover_sim import icd
+from deprover_control.enums import ControllerStateId, HopMode, Opcode
+from deprover_control.nodes.common import COMMAND_QOS, STATE_QOS, to_ns
+from deprover_control.units import NS_PER_S, celsius
 from deprover_msgs.action import Hop
 from deprover_msgs.msg import ControllerState, RoverState
 from deprover_msgs.srv import Command
 
-STATE_NAMES = {0: 'CLOSED', 1: 'HOP', 2: 'OPEN', 3: 'CLOSE_BEFORE_LANDING', 4: 'SAFE', 5: 'FLIGHT_CLOSED'}
+RECORDER = 1      # the bag recorder's subscription on every topic
 
 
 class LiveLink:
@@ -53,7 +56,7 @@ class LiveLink:
         self._truth = msg
 
     def _on_clock(self, msg) -> None:
-        self._clock_ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
+        self._clock_ns = to_ns(msg.clock)
 
     def spin(self, seconds: float) -> None:
         end = time.monotonic() + seconds
@@ -65,7 +68,8 @@ class LiveLink:
         out = [n for n in names if n not in self.beats]
         if not self.hop.server_is_ready():
             out.append('thermal_controller (/hop action server)')
-        if self.node.count_publishers('/motor/pwm') < 1 or self.node.count_subscribers('/imu') < 2:
+        imu_subs = icd.subscriber_count('/imu') + RECORDER
+        if self.node.count_publishers('/motor/pwm') < 1 or self.node.count_subscribers('/imu') < imu_subs:
             out.append('topic matching (/motor/pwm, /imu)')
         if self._state is None:
             out.append('thermal_controller (/controller/state)')
@@ -76,24 +80,25 @@ class LiveLink:
         return [n for n, t in self.beats.items() if now - t > timeout_s and n != 'mission_orchestrator']
 
     # ------------------------------------------------------------ status
-    def state(self) -> int | None:
-        return None if self._state is None else self._state.state
+    def state(self) -> ControllerStateId | None:
+        return None if self._state is None else ControllerStateId(self._state.state)
 
     def state_name(self) -> str:
-        return STATE_NAMES.get(self.state(), '?')
+        state = self.state()
+        return '?' if state is None else state.name
 
     def com_x(self) -> float:
         return self._truth.com_x_m if self._truth else 0.0
 
     def temperature_c(self) -> float:
-        return self._truth.temperature_k - 273.15 if self._truth else math.nan
+        return celsius(self._truth.temperature_k) if self._truth else math.nan
 
     def sim_time_s(self) -> float:
-        return self._clock_ns * 1e-9
+        return self._clock_ns / NS_PER_S
 
     # ------------------------------------------------------------ commands
     def send_hop(self, torque_nm: float) -> tuple[bool, str]:
-        future = self.hop.send_goal_async(Hop.Goal(mode=Hop.Goal.MODE_TORQUE, torque_nm=float(torque_nm)))
+        future = self.hop.send_goal_async(Hop.Goal(mode=int(HopMode.TORQUE), torque_nm=float(torque_nm)))
         deadline = time.monotonic() + 10.0
         while not future.done() and time.monotonic() < deadline:
             self.spin(0.02)
@@ -114,7 +119,7 @@ class LiveLink:
     def command_safe(self) -> None:
         if not self.cmd.service_is_ready():
             return
-        future = self.cmd.call_async(Command.Request(opcode=Command.Request.SAFE))
+        future = self.cmd.call_async(Command.Request(opcode=int(Opcode.SAFE)))
         deadline = time.monotonic() + 2.0
         while not future.done() and time.monotonic() < deadline:
             self.spin(0.02)

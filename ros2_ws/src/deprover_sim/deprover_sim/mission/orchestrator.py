@@ -1,7 +1,10 @@
 """The mission orchestrator: nodes as processes, liveness, the hop scenario, the summary.
 
-Starts plant, attitude_estimator, thermal_controller, motor_driver and bag_recorder, each with
-`ros2 run` and its parameter file, on a ROS domain of its own. Waits until every node is alive
+Starts plant, attitude_estimator, thermal_controller, motor_driver and bag_recorder, each as
+its own process from the ament index (`lib/<pkg>/<exe>`, as `ros2 run` finds it) with its
+parameter file, on a ROS domain of its own. The shared descriptions (mission keys `rover` and
+`motor`) go to every node that declares them; the controller's attitude thresholds are
+computed from the plant's thermal model unless the mission sets them. Waits until every node is alive
 (a diagnostics heartbeat from each, the action server ready, /motor/pwm and /imu matched),
 then sends the scenario's Hop goals one after the other while printing progress. It watches the
 processes and heartbeats: if one dies or goes silent it commands SAFE, names the node, and ends
@@ -22,14 +25,15 @@ from pathlib import Path
 
 import yaml
 
+from deprover_control.enums import ControllerStateId
 from deprover_sim.errors import UsageError
-from deprover_sim.system.graph import NODES, config_path, start_process
+from deprover_sim.system.graph import NODES, SHARED, config_path, parameter_names, start_process, with_shared
 
 NODE_NAMES = ('plant', 'attitude_estimator', 'thermal_controller', 'motor_driver', 'bag_recorder')
 MISSION_KEYS = {
     'name': str, 'hops': int, 'target_distance_m': float, 'hop_torque_nm': float, 'duration_s': float,
     'realtime': bool, 'heartbeat_timeout_s': float, 'startup_timeout_s': float, 'hop_timeout_s': float,
-    'node_overrides': dict,
+    'node_overrides': dict, 'rover': dict, 'motor': dict,
 }
 
 
@@ -45,6 +49,11 @@ class MissionConfig:
     startup_timeout_s: float = 60.0
     hop_timeout_s: float = 600.0
     node_overrides: dict = field(default_factory=dict)
+    rover: dict = field(default_factory=dict)      # RoverDescription parameters, for every node that declares them
+    motor: dict = field(default_factory=dict)      # MotorModel parameters, likewise
+
+    def shared(self) -> dict[str, dict]:
+        return {'rover': self.rover, 'motor': self.motor}
 
 
 def default_mission_file() -> Path:
@@ -96,6 +105,56 @@ def _validate(cfg: MissionConfig, path) -> None:
         if node not in NODE_NAMES or not isinstance(over, dict):
             raise UsageError(f'mission file {path}: node_overrides.{node} is not one of {", ".join(NODE_NAMES)} '
                              f'with a mapping of parameters')
+        known = parameter_names(node)
+        for key in over:
+            if key not in known:
+                raise UsageError(f'mission file {path}: node_overrides.{node}.{key} is not a parameter of {node} '
+                                 f'(see docs/PARAMETERS.md)')
+    for kind in SHARED:
+        for key in getattr(cfg, kind):
+            if key not in _shared_names(kind):
+                raise UsageError(f'mission file {path}: {kind}.{key} is not a {kind} parameter '
+                                 f'({", ".join(sorted(_shared_names(kind)))})')
+    _check_nodes_configurable(cfg, path)
+
+
+def _shared_names(kind: str) -> set[str]:
+    from deprover_control.params import parameter_names as names
+    from deprover_sim.system.graph import shared_class
+    return names(shared_class(kind))
+
+
+def _check_nodes_configurable(cfg: 'MissionConfig', path) -> None:
+    """Each node's parameters build a valid configuration (UsageError names the first bad one)."""
+    from deprover_control.params import ConfigError, from_values
+    from deprover_sim.system.graph import config_classes, yaml_params
+    for name in NODE_NAMES:
+        values = {**yaml_params(name), **with_shared(name, cfg.node_overrides.get(name), cfg.shared())}
+        try:
+            for cls in config_classes(name):
+                from_values(cls, values)   # nested configs take their defaults here
+        except (ConfigError, TypeError, ValueError) as err:
+            raise UsageError(f'mission file {path}: {name}: {err}') from None
+
+
+def controller_thresholds_deg(cfg: 'MissionConfig') -> dict[str, float]:
+    """theta_th1_deg / theta_th2_deg of the plant's thermal model (its L_E, Q_R, surface, sun) at
+    the controller's temperature limit: the thresholds are derived, not typed in."""
+    import math as _math
+
+    from deprover_control.controller import ControllerConfig
+    from deprover_control.motor_control import MotorModel
+    from deprover_control.params import from_values
+    from deprover_control.rover import RoverDescription
+    from deprover_sim.plant_core import PlantParams
+    from deprover_sim.system.graph import yaml_params
+    from deprover_sim.thermal.model import thresholds
+    plant = {**yaml_params('plant'), **with_shared('plant', cfg.node_overrides.get('plant'), cfg.shared())}
+    ctl = {**yaml_params('thermal_controller'), **cfg.node_overrides.get('thermal_controller', {})}
+    thermal = from_values(PlantParams, plant).plant_config(from_values(RoverDescription, plant),
+                                                           from_values(MotorModel, plant)).thermal
+    th1, th2 = thresholds(thermal, from_values(ControllerConfig, ctl).temp_max_k)
+    return {'theta_th1_deg': _math.degrees(float(th1)), 'theta_th2_deg': _math.degrees(float(th2))}
 
 
 class Stop(Exception):
@@ -120,8 +179,9 @@ class Mission:
     # ---------------------------------------------------------------- processes
     def _start(self, domain: int) -> None:
         (self.out / 'logs').mkdir(parents=True, exist_ok=True)
+        thresholds = controller_thresholds_deg(self.cfg)
         for name in NODE_NAMES:
-            over = dict(self.cfg.node_overrides.get(name, {}))
+            over = with_shared(name, self.cfg.node_overrides.get(name), self.cfg.shared())
             if name == 'plant':
                 # start ticking once the onboard nodes and the recorder are subscribed, so the
                 # bag holds every tick from the first (the delay covers the recorder's
@@ -131,6 +191,9 @@ class Mission:
                 over.setdefault('start_delay_s', 1.5)
                 over.setdefault('clock_mode', 'realtime' if self.cfg.realtime else 'lockstep')
                 over.setdefault('max_sim_time_s', float(self.cfg.duration_s))
+            if name == 'thermal_controller':
+                for key, value in thresholds.items():
+                    over.setdefault(key, value)
             if name == 'bag_recorder':
                 over['bag_path'] = str(self.bag)
             self.logs[name] = open(self.out / 'logs' / f'{name}.log', 'w')
@@ -259,7 +322,7 @@ class Mission:
         last_print = 0.0
         for i in range(cfg.hops):
             # wait for the controller to be CLOSED (landed and settled)
-            while link.state() != 0:
+            while link.state() != ControllerStateId.CLOSED:
                 link.spin(0.05)
                 self._check_nodes(link)
                 self._sim_limit(link)

@@ -6,42 +6,49 @@ their shipped parameters plus any overrides, in a private ROS context that is ne
 publishers are captured). Hop goals and commands are re-applied between the same ticks as in
 the run (the controller stamps its events with the last tick it processed). The outputs are
 compared tick by tick with the recorded /attitude and /deployment_cmd: a regression check of
-the onboard software against a recorded run.
+the onboard software against a recorded run. Goals and commands are read from the events'
+codes and named values (never from their text).
 """
 from __future__ import annotations
 
 import math
 import os
-import re
 from collections import defaultdict
 from pathlib import Path
 
-from deprover_sim.mission.bag import BagError
+from deprover_control.enums import EventCode
+from deprover_control.units import NS_PER_S
+from deprover_sim.recording.bag import BagError
+from deprover_sim.recording.reader import read_bag
 
-NS = 1_000_000_000
-GOAL_RE = re.compile(r'hop goal accepted: mode (\d+), torque ([-+0-9.eE]+|nan) N m, speed ([-+0-9.eE]+|nan) m/s')
-CMD_RE = re.compile(r'^command (\d+) \[([^\]]*)\]')
+REPLAYED = ('/imu', '/contact_switches', '/joint_states', '/sun_sensor', '/temperature', '/attitude',
+            '/deployment_cmd', '/events')
 
 
 def _stamp(msg) -> int:
-    return int(msg.header.stamp.sec) * NS + int(msg.header.stamp.nanosec)
+    return int(msg.header.stamp.sec) * NS_PER_S + int(msg.header.stamp.nanosec)
 
 
 def _read(path: Path) -> dict[str, list]:
-    from rosbags.highlevel import AnyReader
-    if not (Path(path) / 'metadata.yaml').exists():
-        raise BagError(f'{path}: not a rosbag2 bag (no metadata.yaml)')
-    topics = ('/imu', '/contact_switches', '/joint_states', '/sun_sensor', '/temperature', '/attitude',
-              '/deployment_cmd', '/events')
-    out: dict[str, list] = {t: [] for t in topics}
-    try:
-        with AnyReader([Path(path)]) as reader:
-            conns = [c for c in reader.connections if c.topic in topics]
-            for conn, _, raw in reader.messages(connections=conns):
-                out[conn.topic].append(reader.deserialize(raw, conn.msgtype))
-    except Exception as err:
-        raise BagError(f'{path}: cannot read the bag ({type(err).__name__}: {err})') from err
-    return out
+    got = read_bag(path, REPLAYED, count_only=())
+    return {t: got.of(t) for t in REPLAYED}
+
+
+def recorded_actions(events: list) -> list[tuple[int, str, tuple]]:
+    """(stamp, 'goal' | 'command', arguments) of the controller's accepted hop goals and received
+    commands, in stamp order, from the events' codes and values."""
+    actions = []
+    for e in events:
+        if e.source != 'thermal_controller':
+            continue
+        values = dict(zip(e.value_names, e.values))
+        if e.code == EventCode.HOP_GOAL_ACCEPTED:
+            actions.append((_stamp(e), 'goal', (int(values['mode']), values['torque_nm'], values['target_speed_mps'])))
+        elif e.code == EventCode.COMMAND_RECEIVED:
+            args = [values[f'arg{i}'] for i in range(len(values)) if f'arg{i}' in values]
+            actions.append((_stamp(e), 'command', (int(values['opcode']), args)))
+    actions.sort(key=lambda a: a[0])
+    return actions
 
 
 def replay(path: Path, controller_overrides: dict | None = None, estimator_overrides: dict | None = None) -> dict:
@@ -62,18 +69,7 @@ def replay(path: Path, controller_overrides: dict | None = None, estimator_overr
         for m in data[topic]:
             by_stamp[_stamp(m)][key] = m
     temps = sorted(data['/temperature'], key=_stamp)
-    actions = []
-    for e in data['/events']:
-        if e.source != 'thermal_controller':
-            continue
-        g = GOAL_RE.search(e.text)
-        if g:
-            actions.append((_stamp(e), 'goal', (int(g.group(1)), float(g.group(2)), float(g.group(3)))))
-        c = CMD_RE.search(e.text)
-        if c:
-            args = [float(a) for a in c.group(2).split(',') if a.strip()]
-            actions.append((_stamp(e), 'command', (int(c.group(1)), args)))
-    actions.sort(key=lambda a: a[0])
+    actions = recorded_actions(data['/events'])
 
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     lease = DomainLease()
@@ -147,7 +143,7 @@ def _compare(data, estimates, commands, ticks, actions, overrides) -> dict:
         if r.mode != m.mode or abs(r.target - m.target) > 1e-12 or abs(r.max_torque_nm - m.max_torque_nm) > 1e-15:
             cmd_diff += 1
             if first is None:
-                first = {'t_s': s / NS, 'recorded': {'mode': m.mode, 'target': m.target},
+                first = {'t_s': s / NS_PER_S, 'recorded': {'mode': m.mode, 'target': m.target},
                          'replayed': {'mode': r.mode, 'target': r.target}}
     compared_est = len(set(rec_est) & set(estimates))
     compared_cmd = len(set(rec_cmd) & set(commands))

@@ -5,77 +5,89 @@ Clock modes:
 * lockstep (deterministic): for each control tick n it publishes /clock t_n and the sensors
   stamped t_n, then waits for the /motor/pwm carrying stamp t_n; if none comes within
   `lockstep_timeout_s` of wall time it counts a missed tick and steps with the last duty.
+  The first tick waits for the start gate (`deprover_sim.lockstep.StartGate`).
 * realtime: steps on a wall-clock timer at the control rate with the latest duty (for
   hardware in the loop).
+Parameters: `PlantParams`, `RoverDescription`, `MotorModel` and `PlantNodeSettings`.
 """
 from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState, Temperature
 
-from deprover_control.nodes.common import (COMMAND_QOS, STATE_QOS, Health, ParameterError, param, run_node,
-                                           sensor_qos, to_ns, to_stamp)
+from deprover_control.enums import EventCode, Phase, Severity
+from deprover_control.events import CoreEvent
+from deprover_control.motor_control import MotorModel
+from deprover_control.nodes.common import (COMMAND_QOS, STATE_QOS, Health, ParameterError, declare,
+                                           reject_unknown_parameters, run_node, sensor_qos, to_ns, to_stamp)
+from deprover_control.params import spec
+from deprover_control.rover import RoverDescription
+from deprover_control.units import NS_PER_S, celsius, seconds_to_ns
 from deprover_msgs.msg import BodyState2D, ContactSwitches, MotorPwm, RoverState, SunSensor
 from deprover_sim.errors import UsageError
-from deprover_sim.hop.geometry import STANDARD_GRAVITY_MPS2, uniform_rover
-from deprover_sim.hop.motor import DCMotor
-from deprover_sim.plant_core import PlantConfig, PlantCore, SensorNoise
-from deprover_sim.thermal.model import ThermalParams
+from deprover_sim.lockstep import StartGate
+from deprover_sim.plant_core import PlantCore, PlantParams
 
-NS = 1_000_000_000
+WALL_POLL_S = 0.005                # wall-clock period of the lockstep timeout / start-gate check
+
+
+@dataclass(frozen=True)
+class PlantNodeSettings:
+    """Clock, rates and start-up of the plant node."""
+
+    control_rate_hz: float = spec(50.0, 'control tick rate', 'Hz', lo=1.0, hi=1000.0)
+    clock_mode: str = spec('lockstep', 'lockstep (deterministic, as fast as the graph) or realtime (paced '
+                                       'to the wall clock)', choices=('lockstep', 'realtime'))
+    lockstep_timeout_s: float = spec(1.0, "wall time to wait for the tick's /motor/pwm", 's', lo=0.001, hi=60.0)
+    max_sim_time_s: float = spec(0.0, 'stop after this sim time (0: run until stopped)', 's', lo=0.0)
+    start_delay_s: float = spec(0.0, 'wall time before the first tick', 's', lo=0.0, hi=3600.0)
+    wait_for_peers: bool = spec(False, 'first tick once every ICD subscriber of the plant topics is there')
+    extra_subscribers: int = spec(0, '... and this many more per topic (1: the bag recorder)', lo=0, hi=100)
+    reliable_sensors: bool = spec(True, 'sensor topics reliable (lockstep: every tick must arrive)')
+    temperature_rate_hz: float = spec(1.0, 'thermometer sample rate', 'Hz', lo=0.01, hi=1000.0)
+    truth_rate_hz: float = spec(50.0, '/truth/rover_state rate', 'Hz', lo=0.01, hi=1000.0)
+    clock_every_ticks: int = spec(1, 'publish /clock every N ticks (timers need >= 10 Hz of sim time)',
+                                  lo=1, hi=1000)
+    inject_nan_imu_tick: int = spec(-1, 'fault injection: NaN gyro at this tick (-1: never)', lo=-1)
 
 
 def _body(b) -> BodyState2D:
     return BodyState2D(x_m=b[0], z_m=b[1], pitch_rad=b[2], vx_mps=b[3], vz_mps=b[4], omega_radps=b[5])
 
 
+def _every(rate_hz: float, sample_hz: float) -> int:
+    """Ticks between samples of a sensor sampled at sample_hz on a rate_hz tick."""
+    return max(1, round(rate_hz / sample_hz))
+
+
 class PlantNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__('plant', **kwargs)
-        rate = param(self, 'control_rate_hz', 50.0, 1.0, 1000.0)
-        self.dt_ns = int(round(NS / rate))
-        self.mode = param(self, 'clock_mode', 'lockstep', choices=('lockstep', 'realtime'))
-        self.timeout_s = param(self, 'lockstep_timeout_s', 1.0, 0.001, 60.0)
-        self.max_sim_s = param(self, 'max_sim_time_s', 0.0, 0.0, None)
-        self.sun_every = max(1, round(rate / param(self, 'sun_rate_hz', 10.0, 0.01, 1000.0)))
-        self.temp_every = max(1, round(rate / param(self, 'temperature_rate_hz', 1.0, 0.01, 1000.0)))
-        self.truth_every = max(1, round(rate / param(self, 'truth_rate_hz', 50.0, 0.01, 1000.0)))
-        self.nan_imu_tick = param(self, 'inject_nan_imu_tick', -1, -1, None)
-        self.clock_every = param(self, 'clock_every_ticks', 1, 1, 1000)
+        reject_unknown_parameters(self, PlantParams, RoverDescription, MotorModel, PlantNodeSettings)
+        rover = declare(self, RoverDescription)
+        motor = declare(self, MotorModel)
+        world = declare(self, PlantParams)
+        s = declare(self, PlantNodeSettings)
         try:
-            geometry = uniform_rover(param(self, 'mass_kg', 1.2, 0, None, lo_open=True),
-                                     param(self, 'width_m', 0.12, 0, None, lo_open=True),
-                                     param(self, 'height_m', 0.12, 0, None, lo_open=True),
-                                     param(self, 'ratio_h', 0.2, 0, 1, lo_open=True, hi_open=True))
-            thermal = ThermalParams(
-                radiator_side_m=param(self, 'le_m', 0.2, 0, None, lo_open=True),
-                internal_heat_w=param(self, 'qr_w', 4.0, 0, None),
-                heat_capacity_j_per_k=param(self, 'heat_capacity_j_per_k', 1000.0, 0, None, lo_open=True),
-                ground_temp_k=param(self, 'surface_temp_c', 140.0, -273.15, None, lo_open=True) + 273.15,
-                initial_temp_k=param(self, 'initial_temp_c', 30.0, -273.15, None, lo_open=True) + 273.15,
-                sun_elevation_rad=math.radians(param(self, 'sun_elevation_deg', 60.0, -90.0, 90.0)),
-                sun_azimuth_rad=math.radians(param(self, 'sun_azimuth_deg', 85.0)))
-            cfg = PlantConfig(
-                geometry=geometry, gravity_mps2=param(self, 'gravity_g', 1e-4, 0, None, lo_open=True) * STANDARD_GRAVITY_MPS2,
-                deploy=param(self, 'deploy', 'A', choices=('A', 'B')),
-                motor=DCMotor(gear_efficiency=param(self, 'gear_efficiency', 1.0, 0, 1, lo_open=True)),
-                drive=param(self, 'drive', 'current', choices=('current', 'voltage')),
-                thermal=thermal, passive=param(self, 'passive', False), seed=param(self, 'seed', 1, 0, None),
-                gyro=SensorNoise(param(self, 'gyro_noise_std', 1e-4, 0, None), param(self, 'gyro_bias', 2e-4)),
-                accel=SensorNoise(param(self, 'accel_noise_std', 2e-5, 0, None), param(self, 'accel_bias', 0.0)),
-                sun=SensorNoise(math.radians(param(self, 'sun_noise_std_deg', 0.5, 0, None))),
-                encoder=SensorNoise(param(self, 'encoder_noise_std', 1e-4, 0, None)),
-                thermometer=SensorNoise(param(self, 'temperature_noise_std', 0.05, 0, None)))
-            self.core = PlantCore(cfg)
+            self.core = PlantCore(world.plant_config(rover, motor))
         except (UsageError, ValueError) as err:
             raise ParameterError(str(err)) from err
-        reliable = param(self, 'reliable_sensors', True)
-        sq = sensor_qos(reliable)
+        self.dt_ns = int(round(NS_PER_S / s.control_rate_hz))
+        self.mode = s.clock_mode
+        self.timeout_s = s.lockstep_timeout_s
+        self.max_sim_ns = seconds_to_ns(s.max_sim_time_s)
+        self.sun_every = _every(s.control_rate_hz, rover.sun_rate_hz)
+        self.temp_every = _every(s.control_rate_hz, s.temperature_rate_hz)
+        self.truth_every = _every(s.control_rate_hz, s.truth_rate_hz)
+        self.nan_imu_tick = s.inject_nan_imu_tick
+        self.clock_every = s.clock_every_ticks
+        sq = sensor_qos(s.reliable_sensors)
         self.clock_pub = self.create_publisher(ClockMsg, '/clock', COMMAND_QOS)
         self.imu_pub = self.create_publisher(Imu, '/imu', sq)
         self.sun_pub = self.create_publisher(SunSensor, '/sun_sensor', sq)
@@ -94,38 +106,33 @@ class PlantNode(Node):
         self.wait_start = 0.0
         self.finished = False
         self.started = False
-        self.start_delay_s = param(self, 'start_delay_s', 0.0, 0.0, 3600.0)
-        self.wait_for_peers = param(self, 'wait_for_peers', False)
-        self.extra_subscribers = param(self, 'extra_subscribers', 0, 0, 100)
-        self.created = time.monotonic()
+        delay_ns = seconds_to_ns(s.start_delay_s)
+        self.gate = (StartGate.for_graph(s.extra_subscribers, delay_ns) if s.wait_for_peers
+                     else StartGate({}, 0, delay_ns))
+        self.created_ns = time.monotonic_ns()
         if self.mode == 'lockstep':
-            self.create_timer(0.005, self.on_wall_lockstep, clock=self.wall)
+            self.create_timer(WALL_POLL_S, self.on_wall_lockstep, clock=self.wall)
         else:
-            self.create_timer(self.dt_ns / NS, self.on_wall_realtime, clock=self.wall)
+            self.create_timer(self.dt_ns / NS_PER_S, self.on_wall_realtime, clock=self.wall)
 
     # ---------------------------------------------------------------- clock modes
     def on_wall_lockstep(self) -> None:
         if self.finished:
             return
         if not self.started:
-            x = self.extra_subscribers
-            peers = (not self.wait_for_peers or (
-                self.pwm_sub.get_publisher_count() >= 1
-                and self.imu_pub.get_subscription_count() >= 1 + x
-                and self.joint_pub.get_subscription_count() >= 3 + x
-                and self.contact_pub.get_subscription_count() >= 1 + x
-                and self.sun_pub.get_subscription_count() >= 1 + x
-                and self.temp_pub.get_subscription_count() >= 1 + x
-                and self.truth_pub.get_subscription_count() >= x))
-            if peers and time.monotonic() - self.created >= self.start_delay_s:
+            subs = {topic: self.count_subscribers(topic) for topic in self.gate.required}
+            if not self.gate.missing(subs, self.pwm_sub.get_publisher_count(), time.monotonic_ns() - self.created_ns):
                 self.started = True
                 self.publish_tick()
             return
         if self.awaiting is not None and time.monotonic() - self.wait_start > self.timeout_s:
             self.missed += 1
             if self.missed <= 5 or self.missed % 100 == 0:
-                self.health.event(3, f'lockstep: no /motor/pwm for t = {self.awaiting / NS:.3f} s within '
-                                     f'{self.timeout_s} s; stepping with the last duty ({self.missed} missed)')
+                self.health.event(CoreEvent.of(
+                    Severity.WARNING_LO, EventCode.LOCKSTEP_MISS,
+                    f'lockstep: no /motor/pwm for t = {self.awaiting / NS_PER_S:.3f} s within {self.timeout_s} s; '
+                    f'stepping with the last duty ({self.missed} missed)',
+                    stamp_s=self.awaiting / NS_PER_S, missed=self.missed))
             self.advance()
 
     def on_wall_realtime(self) -> None:
@@ -140,12 +147,15 @@ class PlantNode(Node):
 
     def advance(self) -> None:
         self.awaiting = None
-        self.core.step(self.duty, self.enable, self.dt_ns / NS)
+        self.core.step(self.duty, self.enable, self.dt_ns / NS_PER_S)
         self.tick += 1
-        if self.max_sim_s > 0 and self.core.t_ns >= self.max_sim_s * NS:
+        if self.max_sim_ns > 0 and self.core.t_ns >= self.max_sim_ns:
             self.finished = True
             self.publish_tick(final=True)
-            self.health.event(2, f'simulation ended at t = {self.core.t_ns / NS:.2f} s ({self.missed} missed ticks)')
+            self.health.event(CoreEvent.of(
+                Severity.ACTIVITY_HI, EventCode.SIMULATION_END,
+                f'simulation ended at t = {self.core.t_ns / NS_PER_S:.2f} s ({self.missed} missed ticks)',
+                sim_time_s=self.core.t_ns / NS_PER_S, missed=self.missed))
             return
         self.publish_tick()
 
@@ -164,7 +174,7 @@ class PlantNode(Node):
         imu.linear_acceleration.x, imu.linear_acceleration.z = ax, az
         imu.orientation_covariance[0] = -1.0
         self.imu_pub.publish(imu)
-        theta, rate, torque = c.encoder(self.dt_ns / NS)
+        theta, rate, torque = c.encoder(self.dt_ns / NS_PER_S)
         js = JointState(name=['hinge'], position=[theta], velocity=[rate], effort=[torque])
         js.header.stamp = stamp
         self.joint_pub.publish(js)
@@ -177,12 +187,12 @@ class PlantNode(Node):
             sun.header.stamp = stamp
             self.sun_pub.publish(sun)
         if self.tick % self.temp_every == 0:
-            temp = Temperature(temperature=c.thermometer() - 273.15, variance=c.cfg.thermometer.std ** 2)
+            temp = Temperature(temperature=celsius(c.thermometer()), variance=c.cfg.thermometer.std ** 2)
             temp.header.stamp = stamp
             self.temp_pub.publish(temp)
         if self.tick % self.truth_every == 0 or final:
             self.truth_pub.publish(self.truth_msg())
-        self.health.values = {'sim_time_s': f'{t_ns / NS:.2f}', 'missed_ticks': str(self.missed)}
+        self.health.values = {'sim_time_s': f'{t_ns / NS_PER_S:.2f}', 'missed_ticks': str(self.missed)}
         if self.mode == 'lockstep' and not final:
             self.awaiting = t_ns
             self.wait_start = time.monotonic()
@@ -194,7 +204,7 @@ class PlantNode(Node):
                          com_x_m=tr.com[0], com_z_m=tr.com[1], com_vx_mps=tr.com[2], com_vz_mps=tr.com[3],
                          contact_fx_n=tr.contact_fx_n, contact_fz_n=tr.contact_fz_n,
                          ground_fx_n=sum(tr.contact_fx_n), ground_fz_n=sum(tr.contact_fz_n),
-                         phase=RoverState.PHASE_ON_GROUND if tr.in_contact else RoverState.PHASE_IN_FLIGHT,
+                         phase=int(Phase.ON_GROUND if tr.in_contact else Phase.IN_FLIGHT),
                          attitude_rad=tr.attitude_rad, radiator_exposure=tr.exposure,
                          temperature_k=tr.temperature_k, hops_completed=tr.hops_completed)
         msg.header.stamp = to_stamp(tr.t_ns)

@@ -1,4 +1,6 @@
-"""The four-node graph with its shipped YAML parameters (in one process, or as processes)."""
+"""The node graph: which nodes, which parameters each declares, how to make one in-process or
+start one as a process (found through the ament index, as ros2cli does: `lib/<pkg>/<exe>`
+under the package's install prefix)."""
 from __future__ import annotations
 
 import os
@@ -14,6 +16,53 @@ NODES = {  # name -> (package, executable)
     'motor_driver': ('deprover_control', 'motor_driver'),
     'bag_recorder': ('deprover_sim', 'bag_recorder'),
 }
+# shared descriptions -> the nodes that declare them (set once, applied to each)
+SHARED = {'rover': ('plant', 'attitude_estimator', 'thermal_controller'), 'motor': ('plant', 'motor_driver')}
+
+
+def config_classes(name: str) -> tuple:
+    """The config dataclasses whose parameters the node declares."""
+    from deprover_control.controller import ControllerConfig
+    from deprover_control.estimator import EstimatorConfig
+    from deprover_control.motor_control import DriverConfig, MotorModel
+    from deprover_control.rover import RoverDescription
+    if name == 'plant':
+        from deprover_sim.nodes.plant import PlantNodeSettings
+        from deprover_sim.plant_core import PlantParams
+        return PlantParams, RoverDescription, MotorModel, PlantNodeSettings
+    if name == 'attitude_estimator':
+        from deprover_control.nodes.attitude_estimator import EstimatorNodeSettings
+        return EstimatorConfig, RoverDescription, EstimatorNodeSettings
+    if name == 'thermal_controller':
+        from deprover_control.nodes.thermal_controller import ControllerNodeSettings
+        return ControllerConfig, RoverDescription, ControllerNodeSettings
+    if name == 'motor_driver':
+        from deprover_control.nodes.motor_driver import DriverNodeSettings
+        return DriverConfig, MotorModel, DriverNodeSettings
+    from deprover_sim.nodes.bag_recorder import RecorderSettings
+    return (RecorderSettings,)
+
+
+def parameter_names(name: str) -> set[str]:
+    """Every parameter the node accepts."""
+    from deprover_control.params import parameter_names as names
+    return names(*config_classes(name)) | {'use_sim_time'}
+
+
+def shared_class(kind: str):
+    from deprover_control.motor_control import MotorModel
+    from deprover_control.rover import RoverDescription
+    return {'rover': RoverDescription, 'motor': MotorModel}[kind]
+
+
+def with_shared(name: str, overrides: dict | None = None, shared: dict[str, dict] | None = None) -> dict:
+    """A node's overrides with the shared descriptions (rover, motor) it declares merged in."""
+    out: dict = {}
+    for kind, values in (shared or {}).items():
+        if name in SHARED[kind]:
+            out.update(values)
+    out.update(overrides or {})
+    return out
 
 
 def config_path(name: str) -> Path:
@@ -24,8 +73,19 @@ def config_path(name: str) -> Path:
 
 
 def yaml_params(name: str) -> dict:
-    """The ros__parameters of one node's shipped YAML."""
-    return dict(yaml.safe_load(config_path(name).read_text())[name]['ros__parameters'])
+    """The ros__parameters of one node's shipped YAML (the deliberate overrides of its defaults)."""
+    doc = yaml.safe_load(config_path(name).read_text()) or {}
+    return dict((doc.get(name) or {}).get('ros__parameters') or {})
+
+
+def executable(name: str) -> Path:
+    """lib/<pkg>/<exe> under the package's install prefix (the ament index)."""
+    from ament_index_python.packages import get_package_prefix
+    pkg, exe = NODES[name]
+    path = Path(get_package_prefix(pkg)) / 'lib' / pkg / exe
+    if not os.access(path, os.X_OK):
+        raise FileNotFoundError(f'{path}: no executable {exe} of package {pkg} (run scripts/setup.sh)')
+    return path
 
 
 def node_class(name: str):
@@ -38,32 +98,37 @@ def node_class(name: str):
     if name == 'thermal_controller':
         from deprover_control.nodes.thermal_controller import ThermalControllerNode
         return ThermalControllerNode
-    from deprover_control.nodes.motor_driver import MotorDriverNode
-    return MotorDriverNode
+    if name == 'motor_driver':
+        from deprover_control.nodes.motor_driver import MotorDriverNode
+        return MotorDriverNode
+    from deprover_sim.nodes.bag_recorder import BagRecorderNode
+    return BagRecorderNode
 
 
-def make_node(context, name: str, **overrides):
-    """One node in `context` with its YAML parameters plus overrides."""
+def make_node(context, name: str, shared: dict[str, dict] | None = None, **overrides):
+    """One node in `context` with its YAML parameters, the shared descriptions and overrides."""
     from rclpy.parameter import Parameter
     params = yaml_params(name)
-    params.update(overrides)
+    params.update(with_shared(name, overrides, shared))
     return node_class(name)(context=context, parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
 
 
 def start_process(name: str, domain_id: int, overrides: dict | None = None, log=None,
                   params_file: Path | None = None) -> subprocess.Popen:
-    """`ros2 run <pkg> <exe> --ros-args --params-file <yaml> [-p k:=v ...]` as its own process."""
-    pkg, exe = NODES[name]
-    cmd = ['ros2', 'run', pkg, exe, '--ros-args', '--params-file', str(params_file or config_path(name))]
+    """`lib/<pkg>/<exe> --ros-args --params-file <yaml> [-p k:=v ...]` as its own process group."""
+    cmd = [str(executable(name)), '--ros-args', '--params-file', str(params_file or config_path(name))]
     for k, v in (overrides or {}).items():
-        cmd += ['-p', f'{k}:={_ros_value(v)}']
+        cmd += ['-p', f'{k}:={ros_value(v)}']
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                PYTHONUNBUFFERED='1')
     return subprocess.Popen(cmd, env=env, stdout=log or subprocess.DEVNULL, stderr=subprocess.STDOUT,
                             start_new_session=True)
 
 
-def _ros_value(v) -> str:
+def ros_value(v) -> str:
+    """A parameter value as `-p name:=value` spells it (YAML)."""
     if isinstance(v, bool):
         return 'true' if v else 'false'
-    return str(v)
+    if isinstance(v, str):
+        return yaml.safe_dump(v, default_style="'").strip()
+    return repr(float(v)) if isinstance(v, float) else str(v)

@@ -34,10 +34,10 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
+from deprover_control.units import ZERO_C_K  # noqa: F401  (one definition, re-exported)
 from deprover_sim.errors import ParameterError
 
 STEFAN_BOLTZMANN = 5.670374419e-8   # W m^-2 K^-4
-ZERO_C_K = 273.15
 
 
 def _finite_array(name: str, value) -> np.ndarray:

@@ -9,7 +9,7 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-ZERO_C = 273.15
+from deprover_control.units import ZERO_C_K  # noqa: E402
 
 
 def _limits(ax, t_min_c: float, t_max_c: float) -> None:

@@ -13,24 +13,14 @@ from pathlib import Path
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-# topic -> (ROS type, kind) ; kind picks the subscription QoS
-TOPICS: dict[str, tuple[str, str]] = {
-    '/clock': ('rosgraph_msgs/msg/Clock', 'command'),
-    '/truth/rover_state': ('deprover_msgs/msg/RoverState', 'state'),
-    '/imu': ('sensor_msgs/msg/Imu', 'sensor'),
-    '/sun_sensor': ('deprover_msgs/msg/SunSensor', 'sensor'),
-    '/joint_states': ('sensor_msgs/msg/JointState', 'sensor'),
-    '/temperature': ('sensor_msgs/msg/Temperature', 'sensor'),
-    '/contact_switches': ('deprover_msgs/msg/ContactSwitches', 'sensor'),
-    '/attitude': ('deprover_msgs/msg/AttitudeEstimate', 'state'),
-    '/controller/state': ('deprover_msgs/msg/ControllerState', 'state'),
-    '/deployment_cmd': ('deprover_msgs/msg/DeploymentCommand', 'command'),
-    '/motor/pwm': ('deprover_msgs/msg/MotorPwm', 'command'),
-    '/events': ('deprover_msgs/msg/Event', 'event'),
-    '/diagnostics': ('diagnostic_msgs/msg/DiagnosticArray', 'command'),
+from deprover_sim import icd
+
+# topic -> (ROS type, QoS class): every ICD topic, plus the Hop action's feedback and status
+TOPICS: dict[str, tuple[str, str]] = {t.name: (t.type, t.qos) for t in icd.TOPICS}
+TOPICS.update({
     '/hop/_action/feedback': ('deprover_msgs/action/Hop_FeedbackMessage', 'command'),
     '/hop/_action/status': ('action_msgs/msg/GoalStatusArray', 'status'),
-}
+})
 
 
 class BagError(RuntimeError):

@@ -11,7 +11,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
 from deprover_sim.system.domain import DomainLease
-from deprover_sim.system.graph import NODES, make_node, start_process
+from deprover_sim.icd import GRAPH_NODES
+from deprover_sim.system.graph import make_node, start_process
 
 
 class _World:
@@ -70,19 +71,21 @@ def ring_roundtrips_per_s(seconds: float = 3.0) -> float:
 def _hop_client(w: _World):
     from rclpy.action import ActionClient
     from rosgraph_msgs.msg import Clock
+    from deprover_control.nodes.common import to_ns
     from deprover_msgs.action import Hop
     node = w.add(Node('bench_client', context=w.context))
     clock = [0]
-    node.create_subscription(Clock, '/clock', lambda m: clock.__setitem__(0, m.clock.sec * 10**9 + m.clock.nanosec), 10)
+    node.create_subscription(Clock, '/clock', lambda m: clock.__setitem__(0, to_ns(m.clock)), 10)
     client = ActionClient(node, Hop, '/hop')
     return node, client, clock
 
 
 def _measure(w: _World, client, clock, seconds: float) -> float:
+    from deprover_control.enums import HopMode
     from deprover_msgs.action import Hop
     w.spin_for(30.0, until=client.server_is_ready)
     w.spin_for(30.0, until=lambda: clock[0] > 0)
-    client.send_goal_async(Hop.Goal(mode=0, torque_nm=1e-3))
+    client.send_goal_async(Hop.Goal(mode=int(HopMode.TORQUE), torque_nm=1e-3))
     w.spin_for(1.0)
     s0, t0 = clock[0], time.monotonic()
     w.spin_for(seconds)
@@ -106,7 +109,7 @@ def graph_rtf_multiprocess(seconds: float = 6.0) -> float:
     w = _World()
     procs = []
     try:
-        for name in NODES:
+        for name in GRAPH_NODES:
             procs.append(start_process(name, w.lease.domain_id, {'start_delay_s': 2.0} if name == 'plant' else None))
         _, client, clock = _hop_client(w)
         return _measure(w, client, clock, seconds)

@@ -1,0 +1,99 @@
+"""The closed sets of the interfaces, defined once (each held against its .msg/.srv/.action
+constants by tests/control/test_enums_match_interfaces.py).
+
+| enum | interface constants |
+|---|---|
+| ControllerStateId | ControllerState.msg (CLOSED, HOP, ...) |
+| Severity | Event.msg (DIAGNOSTIC .. COMMAND) |
+| EventCode | Event.msg CODE_* |
+| Opcode, Status | Command.srv request and response |
+| MotorMode | DeploymentCommand.msg MODE_* |
+| HopMode | Hop.action goal MODE_* |
+| Phase | AttitudeEstimate.msg and RoverState.msg PHASE_* |
+"""
+from __future__ import annotations
+
+from enum import IntEnum
+
+
+class ControllerStateId(IntEnum):
+    """State of the thermal-controller state machine (the paper's Fig. 2)."""
+
+    CLOSED = 0
+    HOP = 1
+    OPEN = 2
+    CLOSE_BEFORE_LANDING = 3
+    SAFE = 4
+    FLIGHT_CLOSED = 5
+
+
+class Severity(IntEnum):
+    """Event severity (F Prime style)."""
+
+    DIAGNOSTIC = 0
+    ACTIVITY_LO = 1
+    ACTIVITY_HI = 2
+    WARNING_LO = 3
+    WARNING_HI = 4
+    FATAL = 5
+    COMMAND = 6
+
+
+class EventCode(IntEnum):
+    """What an event is about; its named values (Event.value_names / values) are listed here."""
+
+    NONE = 0                    # free text only
+    STATE_TRANSITION = 1        # from_state, to_state
+    HOP_GOAL_ACCEPTED = 2       # mode, torque_nm, target_speed_mps
+    HOP_GOAL_REJECTED = 3       # mode, torque_nm, target_speed_mps
+    COMMAND_RECEIVED = 4        # opcode, status, arg0, arg1, ...
+    THRESHOLDS_SET = 5          # theta_th1_rad, theta_th2_rad
+    SAMPLE_REJECTED = 6         # rejected_samples
+    LIFTOFF = 7                 # vx_mps, vz_mps, time_to_landing_s
+    TOUCHDOWN = 8
+    WATCHDOG = 9                # age_s (NaN: no command yet), timeout_s
+    WATCHDOG_CLEARED = 10
+    STALL = 11                  # hinge_rad, target_rad, max_torque_nm, stall_time_s
+    ENCODER_INVALID = 12
+    COMMAND_REJECTED = 13
+    LOCKSTEP_MISS = 14          # stamp_s, missed
+    SIMULATION_END = 15         # sim_time_s, missed
+
+
+class Opcode(IntEnum):
+    """Command.srv opcodes."""
+
+    NOOP = 0
+    SAFE = 1
+    RESET = 2
+    SET_THRESHOLDS = 3
+
+
+class Status(IntEnum):
+    """Command.srv statuses."""
+
+    OK = 0
+    VALIDATION_ERROR = 1
+    EXECUTION_ERROR = 2
+    BUSY = 3
+
+
+class MotorMode(IntEnum):
+    """DeploymentCommand.msg mode: what `target` means."""
+
+    POSITION = 0        # target is a hinge angle [rad]
+    TORQUE = 1          # target is a hinge torque [N m]
+
+
+class HopMode(IntEnum):
+    """Hop.action goal mode."""
+
+    TORQUE = 0          # constant hinge torque
+    SPEED = 1           # aim at a lift-off speed
+
+
+class Phase(IntEnum):
+    """Flight phase (estimated or true)."""
+
+    ON_GROUND = 0
+    IN_FLIGHT = 1

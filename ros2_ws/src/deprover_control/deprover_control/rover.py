@@ -1,0 +1,103 @@
+"""What the world and the onboard software must agree on, declared once: the rover's shape and
+mass (Table 2, uniform density), the body it sits on, the sun, and the sensor timing.
+
+The plant, the attitude estimator and the thermal controller each declare these same
+parameters from `RoverDescription`; the orchestrator sets them for all three at once (mission
+YAML key `rover`), so they cannot disagree. The motor data sheet is shared the same way
+(`motor_control.MotorModel`, declared by the plant and the motor driver).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from deprover_control.params import DEG, GEES, check_fields, spec
+from deprover_control.units import NS_PER_S, escape_velocity_mps
+
+
+def hinge_offsets(width_m: float, height_a_m: float, height_b_m: float
+                  ) -> tuple[tuple[float, float], tuple[float, float]]:
+    """Body-frame offsets of the hinge P1 from each centre of mass: s_A = (r/2, -h_A/2) and
+    s_B = (r/2, +h_B/2) (the hinge is on the top +X edge of B, the bottom +X edge of A) [m]."""
+    return (0.5 * width_m, -0.5 * height_a_m), (0.5 * width_m, 0.5 * height_b_m)
+
+
+@dataclass(frozen=True)
+class RoverDescription:
+    """Table 2 rover (uniform density) on a small body, sun direction of Table 1 [SI]."""
+
+    mass_kg: float = spec(1.2, 'total mass M of the rover', 'kg', lo=0.0, lo_open=True)
+    width_m: float = spec(0.12, 'width r of both bodies (square footprint r x r)', 'm', lo=0.0, lo_open=True)
+    height_m: float = spec(0.12, 'total height h of the closed rover', 'm', lo=0.0, lo_open=True)
+    ratio_h: float = spec(0.2, 'deployment ratio: height of A / total height', lo=0.0, hi=1.0,
+                          lo_open=True, hi_open=True)
+    gravity_mps2: float = spec(1e-4, 'surface gravity of the small body', edge=GEES, lo=0.0, lo_open=True)
+    body_radius_m: float = spec(50.0, 'radius of the small body (escape speed sqrt(2 g R))', 'm',
+                                lo=0.0, lo_open=True)
+    deploy: str = spec('A', 'initial configuration: A (B on the ground, the lid swings) or B (reversed)',
+                       choices=('A', 'B'))
+    sun_elevation_rad: float = spec(60.0, 'sun elevation above the horizon (Table 1 lambda)', edge=DEG,
+                                    lo=-90.0, hi=90.0)
+    sun_azimuth_rad: float = spec(85.0, 'sun azimuth from +X toward +Y (Table 1 psi)', edge=DEG)
+    sun_rate_hz: float = spec(10.0, 'sun-sensor sample rate (a sample at every stamp that is a multiple '
+                                    'of its period)', 'Hz', lo=0.0, hi=1000.0, lo_open=True)
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+
+    @property
+    def height_a_m(self) -> float:
+        """h_A = ratio_h h [m]."""
+        return self.ratio_h * self.height_m
+
+    @property
+    def height_b_m(self) -> float:
+        """h_B = (1 - ratio_h) h [m]."""
+        return (1.0 - self.ratio_h) * self.height_m
+
+    @property
+    def mass_a_kg(self) -> float:
+        """m_A = ratio_h M (uniform density) [kg]."""
+        return self.ratio_h * self.mass_kg
+
+    @property
+    def mass_b_kg(self) -> float:
+        """m_B = (1 - ratio_h) M [kg]."""
+        return (1.0 - self.ratio_h) * self.mass_kg
+
+    @property
+    def hinge_in_a(self) -> tuple[float, float]:
+        """Hinge P1 in A's body frame from A's centre of mass [m]."""
+        return hinge_offsets(self.width_m, self.height_a_m, self.height_b_m)[0]
+
+    @property
+    def hinge_in_b(self) -> tuple[float, float]:
+        """Hinge P1 in B's body frame from B's centre of mass [m]."""
+        return hinge_offsets(self.width_m, self.height_a_m, self.height_b_m)[1]
+
+    @property
+    def escape_velocity_mps(self) -> float:
+        """sqrt(2 g R) [m/s]."""
+        return escape_velocity_mps(self.gravity_mps2, self.body_radius_m)
+
+    @property
+    def sun_vector(self) -> tuple[float, float, float]:
+        """Unit vector to the sun: (cos el cos az, cos el sin az, sin el)."""
+        el, az = self.sun_elevation_rad, self.sun_azimuth_rad
+        return (math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el))
+
+    @property
+    def sun_angle_world_rad(self) -> float:
+        """Direction of the sun projected on the X-Z plane, from +X toward +Z [rad]."""
+        sx, _, sz = self.sun_vector
+        return math.atan2(sz, sx)
+
+    @property
+    def initial_attitude_rad(self) -> float:
+        """theta_R at the start: 0 (radiator up) for deploy A, pi for deploy B [rad]."""
+        return 0.0 if self.deploy == 'A' else math.pi
+
+    @property
+    def sun_period_ns(self) -> int:
+        """Sun-sensor sample period [ns]."""
+        return int(round(NS_PER_S / self.sun_rate_hz))

@@ -1,0 +1,149 @@
+"""The rover on the ground plane as one object: equations of motion + stick/slip contact events.
+
+`ContactDynamics` owns the discrete contact state of the eight corners and everything that
+changes it (paper eq. 3-5; the switching rule is in `contact`):
+  * `guards` has one entry per corner whose sign change is a stick -> slip or slip -> stick
+    switch, located by the integrator;
+  * `on_event` applies those switches (keeping F_x continuous);
+  * `on_step` sets corners FREE when they leave the ground and STICK when they touch.
+Callers add guards of their own (the hop study: lift-off, touchdown, end of hinge travel) and
+their own stop conditions through `integrate`; the plant node uses it with none. Nobody else
+writes the contact state.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Literal
+
+import numpy as np
+
+from deprover_sim.hop.contact import ContactMode
+from deprover_sim.hop.integrator import Stats, StepResult, Tolerances, integrate
+from deprover_sim.hop.motor import TorqueLaw
+from deprover_sim.hop.multibody import N_CORNERS, ContactModes, TwoBodyModel
+
+SLIP_REVERSAL_MPS = 1e-5      # slip -> stick once the sliding velocity reverses by this much
+
+Formulation = Literal['dae', 'reduced']
+ExtraGuards = Callable[[float, np.ndarray, float, float], np.ndarray]
+"""(t, y, deepest penetration [m], lowest corner height [m]) -> guard values."""
+
+
+class ContactDynamics:
+    """Equations of motion of the two-body rover with contact; one instance per simulation."""
+
+    def __init__(self, model: TwoBodyModel, law: TorqueLaw, formulation: Formulation = 'dae',
+                 rtol: float = 1e-6) -> None:
+        self.model = model
+        self.law = law
+        self.formulation = formulation
+        self.modes = ContactModes.initial()
+        self.stats = Stats()
+        k = model.contact
+        self.k, self.c, self.mu, self.mud = k.stiffness_n_per_m, k.damping_ns_per_m, k.mu_static, k.mu_dynamic
+        # One knob: absolute tolerances follow rtol (at the default rtol = 1e-6: 1 nm on
+        # positions and spring deflections, 10 nm/s on velocities and rad/s on rates). Against
+        # rtol = 1e-10 the nominal hop's speed differs by 3e-5 and its angle by 5e-4 deg.
+        scale_pos = 1e-3 * rtol
+        scale_vel = 1e-2 * rtol
+        ndof = 4 if formulation == 'reduced' else 6
+        self.tol = Tolerances(rtol=rtol, atol=np.array([scale_pos] * ndof + [scale_vel] * ndof + [scale_pos] * 8),
+                              h_max_s=0.05)
+        self.s_slice = slice(8, 16) if formulation == 'reduced' else slice(12, 20)
+
+    # ---------------------------------------------------------------- state plumbing
+    def full(self, y: np.ndarray) -> np.ndarray:
+        """The DAE state of an own-formulation state."""
+        return self.model.full_from_reduced(y) if self.formulation == 'reduced' else y
+
+    def own(self, y_full: np.ndarray) -> np.ndarray:
+        """The own-formulation state of a DAE state."""
+        return self.model.reduced_from_full(y_full) if self.formulation == 'reduced' else y_full
+
+    def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
+        if self.formulation == 'reduced':
+            return self.model.reduced_rhs(t, y, self.modes, self.law)
+        return self.model.dae_rhs(t, y, self.modes, self.law)
+
+    # ---------------------------------------------------------------- contact state
+    def set_modes_from_heights(self, y: np.ndarray) -> None:
+        """STICK for every corner below the ground, FREE for the others (a new contact)."""
+        for i, z in enumerate(self.model.corner_heights(self.full(y))):
+            self.modes.mode[i] = ContactMode.STICK if z < 0 else ContactMode.FREE
+
+    def release_all(self, y: np.ndarray) -> None:
+        """Every corner FREE and its spring relaxed (lift-off); changes y in place."""
+        for i in range(N_CORNERS):
+            self.modes.mode[i] = ContactMode.FREE
+        y[self.s_slice] = 0.0
+
+    def corner_guards(self, y: np.ndarray) -> tuple[np.ndarray, float, float]:
+        """Stick/slip guard per corner (< 0: switch), deepest penetration and lowest corner [m]."""
+        yf = self.full(y)
+        s = yf[12:20]
+        g = np.ones(N_CORNERS)
+        pen = -1.0
+        zmin = math.inf
+        for i, (x, z, vx, vz) in enumerate(self.model.corner_kinematics(yf)):
+            zmin = min(zmin, z)
+            if z < 0.0:
+                pen = max(pen, -z)
+                if self.modes.mode[i] == ContactMode.SLIP:
+                    g[i] = vx * self.modes.slip_dir[i] + SLIP_REVERSAL_MPS
+                else:
+                    fz = max(0.0, self.k * (-z) - self.c * vz)
+                    g[i] = self.mu * fz - abs(self.k * s[i] + self.c * vx)
+        return g, max(pen, -zmin), zmin
+
+    def switch_modes(self, y: np.ndarray, triggered: np.ndarray) -> None:
+        """Apply the located stick/slip switches of the triggered corners; changes y in place."""
+        kin = self.model.corner_kinematics(self.full(y))
+        ss = self.s_slice
+        for i in np.flatnonzero(triggered[:N_CORNERS]):
+            x, z, vx, vz = kin[i]
+            fz = max(0.0, self.k * (-z) - self.c * vz)
+            if self.modes.mode[i] == ContactMode.SLIP:        # slip -> stick, keeping F_x continuous
+                d = self.modes.slip_dir[i]
+                self.modes.mode[i] = ContactMode.STICK
+                y[ss.start + i] = (d * self.mud * fz - self.c * vx) / self.k
+            else:                                             # stick -> slip
+                self.modes.mode[i] = ContactMode.SLIP
+                self.modes.slip_dir[i] = math.copysign(1.0, self.k * y[ss.start + i] + self.c * vx)
+
+    def touch_and_leave(self, y: np.ndarray) -> None:
+        """After a step: corners that left the ground become FREE (spring relaxed), corners
+        that touched become STICK at the touchdown point; changes y in place."""
+        ss = self.s_slice
+        for i, z in enumerate(self.model.corner_heights(self.full(y))):
+            if z >= 0.0 and self.modes.mode[i] != ContactMode.FREE:
+                self.modes.mode[i] = ContactMode.FREE
+                y[ss.start + i] = 0.0
+            elif z < 0.0 and self.modes.mode[i] == ContactMode.FREE:
+                self.modes.mode[i] = ContactMode.STICK
+
+    # ---------------------------------------------------------------- integration
+    def integrate(self, t0: float, y0: np.ndarray, t_end: float, h0: float = 1e-4,
+                  extra_guards: ExtraGuards | None = None,
+                  on_extra_event: Callable[[float, np.ndarray, np.ndarray], str | None] | None = None,
+                  on_step: Callable[[float, np.ndarray], str | None] | None = None) -> StepResult:
+        """Integrate from t0 to t_end with the contact events. `extra_guards` are appended to the
+        corner guards; `on_extra_event(t, y, triggered_extra)` handles their crossings (after the
+        contact switches) and may stop with a reason; `on_step(t, y)` runs after the contact
+        bookkeeping of every accepted step and may stop with a reason."""
+
+        def guards(t: float, y: np.ndarray) -> np.ndarray:
+            g, pen, zmin = self.corner_guards(y)
+            return g if extra_guards is None else np.concatenate([g, extra_guards(t, y, pen, zmin)])
+
+        def on_event(t: float, y: np.ndarray, triggered: np.ndarray) -> tuple[str | None, np.ndarray]:
+            self.switch_modes(y, triggered)
+            if on_extra_event is not None and triggered[N_CORNERS:].any():
+                return on_extra_event(t, y, triggered[N_CORNERS:]), y
+            return None, y
+
+        def step(t: float, y: np.ndarray) -> str | None:
+            self.touch_and_leave(y)
+            return on_step(t, y) if on_step is not None else None
+
+        return integrate(self.rhs, t0, y0, t_end, self.tol, guards, on_event, step, h0=h0, stats=self.stats)

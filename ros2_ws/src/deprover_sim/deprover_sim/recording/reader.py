@@ -1,0 +1,51 @@
+"""Reading a recorded bag (rosbags only, no ROS runtime)."""
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from deprover_sim.recording.bag import BagError
+
+
+@dataclass
+class BagContents:
+    """Deserialised messages of the chosen topics, in recorded order, with receive stamps."""
+
+    topics: dict[str, str] = field(default_factory=dict)                 # topic -> type (every topic)
+    counts: dict[str, int] = field(default_factory=dict)                 # topic -> messages read
+    messages: dict[str, list[tuple[int, object]]] = field(default_factory=dict)   # topic -> (t_ns, msg)
+
+    def of(self, topic: str) -> list:
+        """The messages of one topic (no stamps)."""
+        return [m for _, m in self.messages.get(topic, [])]
+
+
+def read_bag(path: Path, deserialize: Iterable[str], count_only: Iterable[str] | None = None) -> BagContents:
+    """Read the bag at `path`: deserialise the topics in `deserialize`, count those in
+    `count_only` (None: every topic). BagError names the path and the problem."""
+    from rosbags.highlevel import AnyReader
+    path = Path(path)
+    if not path.exists():
+        raise BagError(f'{path}: no such bag')
+    if not (path / 'metadata.yaml').exists():
+        raise BagError(f'{path}: not a rosbag2 bag (no metadata.yaml; was it closed?)')
+    want = set(deserialize)
+    out = BagContents(messages={t: [] for t in want})
+    counts: Counter = Counter()
+    try:
+        with AnyReader([path]) as reader:
+            out.topics = {c.topic: c.msgtype for c in reader.connections}
+            conns = [c for c in reader.connections
+                     if c.topic in want or count_only is None or c.topic in set(count_only)]
+            for conn, t_ns, raw in reader.messages(connections=conns):
+                counts[conn.topic] += 1
+                if conn.topic in want:
+                    out.messages[conn.topic].append((t_ns, reader.deserialize(raw, conn.msgtype)))
+    except BagError:
+        raise
+    except Exception as err:  # rosbags raises several types for damaged files
+        raise BagError(f'{path}: cannot read the bag ({type(err).__name__}: {err})') from err
+    out.counts = dict(counts)
+    return out

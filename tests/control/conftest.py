@@ -1,0 +1,1 @@
+"""tests/control: the pure onboard cores, table-driven, at integer-ns time, without rclpy."""
