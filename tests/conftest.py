@@ -22,14 +22,3 @@ def ros():
     finally:
         harness.close()
 
-
-@pytest.fixture
-def repo() -> Path:
-    """The repository root."""
-    return REPO
-
-
-@pytest.fixture
-def project_env() -> dict[str, str]:
-    """The environment of the current (sourced) shell, for subprocesses."""
-    return dict(os.environ)

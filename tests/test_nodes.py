@@ -162,10 +162,6 @@ def test_lockstep_runs_with_the_same_seed_give_identical_truth(nominal_hop):
 
 
 # ---------------------------------------------------------------------------------- faults
-def _graph_until(h: RosHarness, rec: Recorder, predicate, timeout: float, what: str) -> None:
-    h.spin_until(predicate, timeout, what)
-
-
 def test_estimator_stops_so_controller_goes_safe_and_closes():
     h = RosHarness()
     try:
@@ -200,7 +196,6 @@ def test_motor_driver_without_commands_sets_duty_zero():
         n0 = len(rec.pwm)
         h.spin_until(lambda: any('command watchdog' in e.text for e in rec.events), 120, 'the watchdog event')
         t_event = next(_t(e) for e in rec.events if 'command watchdog' in e.text)
-        later = [p for p in rec.pwm[n0:] if _t(p) >= t_event]
         h.spin_until(lambda: len([p for p in rec.pwm if _t(p) > t_event]) > 10, 60, 'PWM after the watchdog')
         later = [p for p in rec.pwm if _t(p) > t_event]
         assert all(p.duty == 0.0 and not p.enable for p in later)
@@ -289,6 +284,17 @@ def test_nodes_reject_bad_parameters_at_start(pkg, exe, arg, message):
                          timeout=60, env=dict(os.environ, ROS_DOMAIN_ID='0'))
     assert out.returncode == 2
     assert message in out.stderr
+
+
+def test_an_integer_for_a_float_parameter_is_accepted_and_an_unknown_parameter_is_refused(ros):
+    from deprover_control.nodes.common import ParameterError
+    from deprover_sim.system.graph import make_node
+    plant = ros.add_node(make_node(ros.context, 'plant', truth_rate_hz=10, gravity_g=1))
+    assert plant.truth_every == 5 and plant.core.cfg.gravity_mps2 == pytest.approx(9.80665, rel=1e-12)
+    with pytest.raises(ParameterError, match='unknown parameter no_such_param for node motor_driver'):
+        make_node(ros.context, 'motor_driver', no_such_param=3)
+    with pytest.raises(ParameterError, match=r'parameter ratio_h = 1.5 is outside the allowed range \(0, 1\)'):
+        make_node(ros.context, 'attitude_estimator', ratio_h=1.5)
 
 
 # ------------------------------------------------------------------------ thermal, services

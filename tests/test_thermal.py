@@ -17,7 +17,7 @@ from deprover_sim.thermal.model import (ThermalParams, absorbed_heat_antiderivat
 
 REPO = Path(__file__).resolve().parents[1]
 P = ThermalParams()
-T_MAX, T_MIN = P.temp_max_k, P.temp_min_k
+T_MAX = P.temp_max_k
 
 
 @pytest.mark.parametrize('attitude_deg', [0.0, 60.0, 120.0, 200.0])

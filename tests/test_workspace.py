@@ -266,3 +266,11 @@ def test_setup_stops_naming_an_unreachable_package_index(tmp_path):
     assert out.returncode == 1
     assert 'package index is unreachable' in out.stderr
     assert not (tmp_path / 'venv/.deprover-requirements.sha256').exists()
+
+
+def test_the_orchestrator_finds_node_executables_through_the_ament_index_not_the_shim():
+    from deprover_sim.system.graph import NODES, executable
+    for name, (pkg, exe) in NODES.items():
+        path = executable(name)
+        assert path == REPO / 'ros2_ws' / 'install' / pkg / 'lib' / pkg / exe
+        assert 'scripts/bin' not in str(path)

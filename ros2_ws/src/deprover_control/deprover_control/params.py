@@ -61,7 +61,12 @@ class Spec:
     def range_text(self) -> str:
         if self.choices is not None:
             return 'one of ' + ', '.join(map(repr, self.choices))
-        lb, rb = ('(' if self.lo_open else '['), (')' if self.hi_open else ']')
+        if self.kind is bool:
+            return 'true or false'
+        if self.kind is str:
+            return 'text'
+        lb = '(' if self.lo_open or self.lo is None else '['
+        rb = ')' if self.hi_open or self.hi is None else ']'
         lo = '-inf' if self.lo is None else f'{self.lo:g}'
         hi = 'inf' if self.hi is None else f'{self.hi:g}'
         return f'{lb}{lo}, {hi}{rb}'

@@ -11,7 +11,7 @@ What a flight engineer adds (the paper does not):
   closed, keeping the internal heat Q_R in (closed: dT/dt = Q_R / C >= 0), until the temperature
   is back above `cold_release_k`. So the law can never freeze the rover.
 
-Angles in rad (any value; wrapped internally to [0, 2 pi)); temperatures in K. Pure: no ROS,
+Angles in rad (any value: the arcs are measured modulo 2 pi); temperatures in K. Pure: no ROS,
 no simulator. Every function works on floats and, elementwise, on numpy arrays (the thermal
 studies run a whole design grid at once).
 """
@@ -23,11 +23,6 @@ from dataclasses import dataclass
 import numpy as np
 
 TWO_PI = 2.0 * math.pi
-
-
-def wrap(angle_rad):
-    """Angle wrapped to [0, 2 pi) [rad]."""
-    return np.mod(angle_rad, TWO_PI)
 
 
 def arc_offset(theta_rad, lo_rad):

@@ -11,11 +11,6 @@ ZERO_C_K = 273.15                   # 0 degC in K
 STANDARD_GRAVITY_MPS2 = 9.80665     # g0, the unit of "G" [m/s^2]
 
 
-def ns_to_seconds(t_ns: int) -> float:
-    """Integer nanoseconds -> seconds."""
-    return t_ns / NS_PER_S
-
-
 def seconds_to_ns(t_s: float) -> int:
     """Seconds -> integer nanoseconds (rounded to the nearest)."""
     return int(round(t_s * NS_PER_S))

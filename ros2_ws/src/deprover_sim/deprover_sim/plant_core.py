@@ -4,7 +4,8 @@
 model, contact and integrator as `scripts/deprover hop`) with the hinge torque of the DC motor
 driven by the held PWM duty, and the lumped thermal model with the attitude and exposure of the
 simulated bodies (theta_R = angle of Body B; exposure from the real hinge angle, or always 1
-for the passive rover). `sensors()` samples the onboard sensors with their noise, bias and rate.
+for the passive rover). `imu()`, `sun_sensor()`, `encoder()`, `thermometer()` and
+`contact_switches()` sample the onboard sensors with their noise and bias.
 
 Motor drive (`drive`): 'current' -- the H-bridge regulates current, so the duty is a fraction
 of the stall current and the torque follows it (a torque source; the default for the Table 2

@@ -45,7 +45,6 @@ class AttitudeEstimatorNode(Node):
         sun_period_ns = rover.sun_period_ns
         self.ticks = TickAssembler(('imu', 'contact', 'joint'),
                                    extra_required=lambda s: ('sun',) if s % sun_period_ns == 0 else ())
-        self.published = 0
 
     def on_sun(self, msg: SunSensor) -> None:
         self._add('sun', msg)
@@ -80,7 +79,6 @@ class AttitudeEstimatorNode(Node):
                                time_to_landing_s=est.time_to_landing_s, rejected_samples=est.rejected_samples)
         out.header.stamp = to_stamp(tick.stamp_ns)
         self.pub.publish(out)
-        self.published += 1
         self.health.values = {'rejected_samples': str(est.rejected_samples), 'phase': est.phase.name}
 
 

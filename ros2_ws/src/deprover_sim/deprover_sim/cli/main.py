@@ -91,9 +91,9 @@ def _analyze(args: argparse.Namespace) -> int:
 
 
 def _registrars() -> list[Register]:
-    from deprover_sim.cli import bench, hop_cmds, thermal_cmds
+    from deprover_sim.cli import bench, hop_cmds, parameters_cmd, thermal_cmds
     return [hop_cmds.register_hop, hop_cmds.register_sweep, hop_cmds.register_experiment,
-            thermal_cmds.register, bench.register, _register_mission]
+            thermal_cmds.register, bench.register, _register_mission, parameters_cmd.register]
 
 
 def build_parser() -> argparse.ArgumentParser:

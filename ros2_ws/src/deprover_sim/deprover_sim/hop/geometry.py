@@ -12,7 +12,7 @@ SI units throughout.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 from deprover_control.rover import hinge_offsets
 from deprover_control.units import STANDARD_GRAVITY_MPS2  # noqa: F401  (one definition, re-exported)
@@ -61,10 +61,6 @@ class RoverGeometry:
     @property
     def total_mass_kg(self) -> float:
         return self.mass_a_kg + self.mass_b_kg
-
-    @property
-    def total_height_m(self) -> float:
-        return self.height_a_m + self.height_b_m
 
     @property
     def hinge_in_a(self) -> tuple[float, float]:
@@ -118,8 +114,3 @@ def prototype_rover() -> RoverGeometry:
     """The drop-tower prototype of Table 3 (given masses and inertias, not uniform density)."""
     return RoverGeometry(width_m=0.120, height_a_m=0.003, height_b_m=0.070, mass_a_kg=0.140,
                          mass_b_kg=0.660, inertia_a_kgm2=2.1e-4, inertia_b_kgm2=9.6e-4)
-
-
-def with_changes(geometry: RoverGeometry, **changes: float) -> RoverGeometry:
-    """A copy of `geometry` with some fields replaced (validated again)."""
-    return replace(geometry, **changes)

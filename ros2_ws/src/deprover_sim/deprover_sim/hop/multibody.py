@@ -44,8 +44,6 @@ from deprover_sim.hop.motor import TorqueLaw
 BAUMGARTE_ALPHA = 20.0   # 1/s
 BAUMGARTE_BETA = 20.0    # 1/s
 N_CORNERS = 8
-N_DAE = 20
-N_REDUCED = 16
 
 
 def rot(phi: float, v: Sequence[float]) -> tuple[float, float]:

@@ -72,7 +72,6 @@ class HopConfig:
     geometry: RoverGeometry
     push_law: TorqueLaw
     flight_law: TorqueLaw
-    hinge_target_rad: float = math.pi
     contact: GroundContact = GroundContact()
     gravity_mps2: float = 1e-4 * STANDARD_GRAVITY_MPS2
     deploy: Literal['A', 'B'] = 'A'

@@ -206,7 +206,6 @@ def experiment_config(exp: Experiment, motor: DCMotor, servo: AngleServo = Angle
     """The drop-tower run of Table 4 with the prototype of Table 3 at 1e-3 G for 2.5 s."""
     law = servo_motor_law(motor, servo, math.radians(exp.angle_deg))
     return HopConfig(geometry=prototype_rover(), push_law=law, flight_law=law,
-                     hinge_target_rad=math.radians(exp.angle_deg),
                      gravity_mps2=DROP_GRAVITY_G * STANDARD_GRAVITY_MPS2, deploy=exp.deploy,
                      reflected_inertia_kgm2=motor.reflected_inertia_kgm2, to_rest=True,
                      max_time_s=DROP_DURATION_S, record=record)
