@@ -74,6 +74,9 @@ class ControllerConfig:
         check_fields(self)
         if not self.safe_temp_min_k < self.temp_min_k < self.temp_max_k < self.safe_temp_max_k:
             raise ConfigError('temperatures must satisfy safe_temp_min < temp_min < temp_max < safe_temp_max')
+        if not (self.theta_th1_rad - self.hysteresis_rad > 0.0
+                and self.theta_th2_rad + self.hysteresis_rad < 2.0 * math.pi):
+            raise ConfigError(band_problem(self.theta_th1_rad, self.theta_th2_rad, self.hysteresis_rad))
         if not self.sensor_temp_min_k < self.sensor_temp_max_k:
             raise ConfigError('sensor_temp_min_c must be below sensor_temp_max_c')
         if self.cold_guard_margin_k > self.cold_release_margin_k:
@@ -90,6 +93,13 @@ class ControllerConfig:
     def escape_velocity_mps(self) -> float:
         """sqrt(2 g R) of the body the rover sits on [m/s]."""
         return self.rover.escape_velocity_mps
+
+
+def band_problem(th1_rad: float, th2_rad: float, hysteresis_rad: float) -> str:
+    """Why the widened closed band (th1 - h, th2 + h) does not fit in one turn."""
+    return (f'thresholds ({math.degrees(th1_rad):.4g}, {math.degrees(th2_rad):.4g}) deg with hysteresis '
+            f'{math.degrees(hysteresis_rad):.4g} deg: theta_th1 - h must be > 0 and theta_th2 + h < 360 deg '
+            f'(the band where the lid stays closed must not wrap the circle)')
 
 
 @dataclass
@@ -280,6 +290,8 @@ class ThermalControllerCore:
             if not 0.0 < th1 < math.pi < th2 < 2 * math.pi:
                 return Status.VALIDATION_ERROR, (f'thresholds ({th1:.4g}, {th2:.4g}) rad must satisfy 0 < theta_th1 '
                                                  f'< pi < theta_th2 < 2 pi')
+            if not (th1 - self.law.hysteresis_rad > 0.0 and th2 + self.law.hysteresis_rad < 2 * math.pi):
+                return Status.VALIDATION_ERROR, band_problem(th1, th2, self.law.hysteresis_rad)
             self.law = LawConfig(th1, th2, self.law.hysteresis_rad, self.law.cold_guard_k, self.law.cold_release_k)
             self._event(Severity.ACTIVITY_HI, EventCode.THRESHOLDS_SET,
                         f'thresholds set to {math.degrees(th1):.2f}, {math.degrees(th2):.2f} deg',
@@ -372,7 +384,12 @@ class ThermalControllerCore:
             if self.state != S.FLIGHT_CLOSED:
                 self._go(S.FLIGHT_CLOSED, f'{why}: passive configuration, lid held closed')
             return
-        if x.attitude_rad is None or self.temp_k is None:
+        if x.attitude_rad is None or not math.isfinite(x.attitude_rad):
+            # no attitude, no law: the radiator might face the surface, so the lid stays closed
+            if self.state != S.FLIGHT_CLOSED:
+                self._go(S.FLIGHT_CLOSED, f'{why}: attitude unknown, lid held closed', Severity.WARNING_LO)
+            return
+        if self.temp_k is None:
             return
         self.law_open, self.cold_hold = decide(self.law, self.law_open if self.state == S.OPEN else False,
                                                self.cold_hold, x.attitude_rad, self.temp_k)

@@ -138,7 +138,7 @@ class MotorDriverCore:
         self.cmd: Command | None = None
         self.stale = False
         self.stalled_seq: int | None = None
-        self.stall_s = 0.0
+        self.stall_ns = 0                  # time at the torque limit with the hinge still [ns]
         self.last_ns: int | None = None
         self.rejected = 0
 
@@ -149,13 +149,13 @@ class MotorDriverCore:
             self.rejected += 1
             return why
         if self.cmd is None or cmd.sequence != self.cmd.sequence or cmd.mode != self.cmd.mode:
-            self.stall_s = 0.0
+            self.stall_ns = 0
         self.cmd = cmd
         return None
 
     def step(self, stamp_ns: int, theta_rad: float, theta_dot_radps: float) -> DriverOutput:
         events: list[CoreEvent] = []
-        dt = 0.0 if self.last_ns is None else max(0.0, (stamp_ns - self.last_ns) / NS_PER_S)
+        dt_ns = 0 if self.last_ns is None else max(0, stamp_ns - self.last_ns)
         self.last_ns = stamp_ns
         cmd = self.cmd
         timeout_s = self.cfg.command_timeout_s
@@ -187,10 +187,10 @@ class MotorDriverCore:
             tau = max(-cmd.max_torque_nm, min(cmd.max_torque_nm, self.cfg.k_rate_nms_per_rad * (rate_star - theta_dot_radps)))
             at_limit = abs(tau) >= TORQUE_AT_LIMIT * cmd.max_torque_nm
             if at_limit and abs(theta_dot_radps) < self.cfg.stall_rate_radps and abs(err) > self.cfg.stall_error_rad:
-                self.stall_s += dt
-                if self.stall_s >= self.cfg.stall_time_s:
+                self.stall_ns += dt_ns
+                if self.stall_ns >= seconds_to_ns(self.cfg.stall_time_s):
                     self.stalled_seq = cmd.sequence
-                    self.stall_s = 0.0
+                    self.stall_ns = 0
                     events.append(CoreEvent.of(
                         Severity.WARNING_HI, EventCode.STALL,
                         f'stall: hinge at {math.degrees(theta_rad):.1f} deg, target {math.degrees(cmd.target):.1f} deg, '
@@ -199,7 +199,7 @@ class MotorDriverCore:
                         stall_time_s=self.cfg.stall_time_s))
                     return DriverOutput(0.0, False, 0.0, events)
             else:
-                self.stall_s = 0.0
+                self.stall_ns = 0
         return DriverOutput(self.cfg.motor.duty_for(tau, theta_dot_radps), True, tau, events)
 
 

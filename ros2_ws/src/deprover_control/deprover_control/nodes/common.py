@@ -142,17 +142,49 @@ class Health:
         self.diag.publish(arr)
 
 
-def run_node(factory: Callable[[], Node], args=None) -> int:
-    """The standard main(): init, build (parameter errors exit 2), spin, clean shutdown."""
+SPIN_TIMEOUT_S = 0.1      # EventsExecutor must be spun with a finite timeout (see make_executor)
+
+
+def make_executor(context=None):
+    """The executor every deprover process spins: rclpy's EventsExecutor, unless
+    DEPROVER_EXECUTOR=single asks for the SingleThreadedExecutor (for comparison).
+
+    EventsExecutor in this wheel must be spun with a finite timeout (`spin_forever`): spun
+    without one, no timer fires and messages from other processes never arrive (an infinite
+    deadline overflows and the spinning thread holds the queue lock). Guard conditions are not
+    supported; the nodes use none."""
+    import os
+    from rclpy.executors import SingleThreadedExecutor
+    if os.environ.get('DEPROVER_EXECUTOR', 'events') == 'single':
+        return SingleThreadedExecutor(context=context)
+    from rclpy.experimental import EventsExecutor
+    return EventsExecutor(context=context)
+
+
+def spin_forever(executor, context=None) -> None:
+    """Spin until the context shuts down, always with a finite timeout."""
+    ok = (context.ok if context is not None else rclpy.ok)
+    while ok():
+        executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
+
+
+def run_nodes(factories: list[Callable[[], Node]], args=None) -> int:
+    """The standard main() of one or several nodes in one process: init, build (parameter
+    errors exit 2), spin on one executor, clean shutdown (nodes destroyed in reverse order)."""
     import signal
     rclpy.init(args=args)
-    # SIGTERM ends the node like Ctrl-C (clean shutdown, files closed); set after init, which
-    # installs rclpy's own handlers
+    # SIGTERM ends the process like Ctrl-C (clean shutdown, files closed); set after init,
+    # which installs rclpy's own handlers
     signal.signal(signal.SIGTERM, signal.default_int_handler)
-    node = None
+    nodes: list[Node] = []
+    executor = None
     try:
-        node = factory()
-        rclpy.spin(node)
+        for factory in factories:
+            nodes.append(factory())
+        executor = make_executor()
+        for node in nodes:
+            executor.add_node(node)
+        spin_forever(executor)
         return 0
     except ParameterError as err:
         print(f'error: {err}', file=sys.stderr)
@@ -160,7 +192,14 @@ def run_node(factory: Callable[[], Node], args=None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
     finally:
-        if node is not None:
+        if executor is not None:
+            executor.shutdown(timeout_sec=1.0)
+        for node in reversed(nodes):
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
+
+
+def run_node(factory: Callable[[], Node], args=None) -> int:
+    """The standard main() of one node."""
+    return run_nodes([factory], args)

@@ -22,6 +22,7 @@ def _register_mission(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--hops', type=int, help='number of Hop goals (overrides the YAML)')
     p.add_argument('--duration', type=float, help='sim-time limit [s] (overrides the YAML)')
     p.add_argument('--realtime', action='store_true', help='pace the plant to the wall clock')
+    p.add_argument('--composed', action='store_true', help='every node in one process on one executor')
     p.set_defaults(func=_mission)
     p = sub.add_parser('analyze', help='recompute the mission figures from a bag (no ROS runtime)')
     p.add_argument('bag')
@@ -71,7 +72,7 @@ def _replay(args: argparse.Namespace) -> int:
 
 def _mission(args: argparse.Namespace) -> int:
     from deprover_sim.mission.orchestrator import run
-    return run(args.config, args.out, args.hops, args.duration, args.realtime)
+    return run(args.config, args.out, args.hops, args.duration, args.realtime, args.composed)
 
 
 def _analyze(args: argparse.Namespace) -> int:

@@ -113,14 +113,27 @@ class ContactDynamics:
 
     def touch_and_leave(self, y: np.ndarray) -> None:
         """After a step: corners that left the ground become FREE (spring relaxed), corners
-        that touched become STICK at the touchdown point; changes y in place."""
+        that touched become STICK at the touchdown point, or SLIP at once if the tangential
+        force sticking would need lies outside the friction cone; changes y in place."""
         ss = self.s_slice
+        touched = False
         for i, z in enumerate(self.model.corner_heights(self.full(y))):
             if z >= 0.0 and self.modes.mode[i] != ContactMode.FREE:
                 self.modes.mode[i] = ContactMode.FREE
                 y[ss.start + i] = 0.0
             elif z < 0.0 and self.modes.mode[i] == ContactMode.FREE:
                 self.modes.mode[i] = ContactMode.STICK
+                touched = True
+        if touched:
+            self.slip_outside_cone(y)
+
+    def slip_outside_cone(self, y: np.ndarray) -> None:
+        """Every STICK corner whose stick force lies outside the friction cone (its guard is
+        already negative, so no crossing would be located) starts slipping now."""
+        g, _, _ = self.corner_guards(y)
+        outside = np.array([self.modes.mode[i] == ContactMode.STICK and g[i] < 0.0 for i in range(N_CORNERS)])
+        if outside.any():
+            self.switch_modes(y, outside)
 
     # ---------------------------------------------------------------- integration
     def integrate(self, t0: float, y0: np.ndarray, t_end: float, h0: float = 1e-4,
@@ -146,4 +159,6 @@ class ContactDynamics:
             self.touch_and_leave(y)
             return on_step(t, y) if on_step is not None else None
 
+        y0 = np.array(y0, dtype=float)
+        self.slip_outside_cone(y0)
         return integrate(self.rhs, t0, y0, t_end, self.tol, guards, on_event, step, h0=h0, stats=self.stats)

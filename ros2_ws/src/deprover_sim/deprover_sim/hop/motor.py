@@ -70,13 +70,6 @@ class DCMotor:
         """Hinge torque at full duty and zero speed [N m]."""
         return self.gear_efficiency * self.gear_ratio * self.torque_constant_nm_per_a * self.voltage_v / self.resistance_ohm
 
-    @property
-    def output_no_load_speed_radps(self) -> float:
-        """Hinge speed at full duty and zero load [rad/s] (inf for the torque-only model)."""
-        if not self.back_emf:
-            return math.inf
-        return self.voltage_v / (self.torque_constant_nm_per_a * self.gear_ratio)
-
     def hinge_torque(self, duty: float, hinge_rate_radps: float) -> float:
         """Output torque for PWM duty in [-1, 1] at the given hinge rate [N m]."""
         duty = min(1.0, max(-1.0, duty))

@@ -27,13 +27,13 @@ import yaml
 
 from deprover_control.enums import ControllerStateId
 from deprover_sim.errors import UsageError
-from deprover_sim.system.graph import NODES, SHARED, config_path, parameter_names, start_process, with_shared
+from deprover_sim.system.graph import NODES, SHARED, parameter_names, start_process, with_shared, yaml_params
 
 NODE_NAMES = ('plant', 'attitude_estimator', 'thermal_controller', 'motor_driver', 'bag_recorder')
 MISSION_KEYS = {
     'name': str, 'hops': int, 'target_distance_m': float, 'hop_torque_nm': float, 'duration_s': float,
     'realtime': bool, 'heartbeat_timeout_s': float, 'startup_timeout_s': float, 'hop_timeout_s': float,
-    'node_overrides': dict, 'rover': dict, 'motor': dict,
+    'node_overrides': dict, 'rover': dict, 'motor': dict, 'composed': bool,
 }
 
 
@@ -45,6 +45,7 @@ class MissionConfig:
     hop_torque_nm: float = 1e-3
     duration_s: float = 400.0
     realtime: bool = False
+    composed: bool = False                         # every node in one process (deprover_sim composed)
     heartbeat_timeout_s: float = 5.0
     startup_timeout_s: float = 60.0
     hop_timeout_s: float = 600.0
@@ -131,6 +132,8 @@ def _check_nodes_configurable(cfg: 'MissionConfig', path) -> None:
     for name in NODE_NAMES:
         values = {**yaml_params(name), **with_shared(name, cfg.node_overrides.get(name), cfg.shared())}
         try:
+            if name == 'thermal_controller':
+                values = {**controller_thresholds_deg(cfg), **values}
             for cls in config_classes(name):
                 from_values(cls, values)   # nested configs take their defaults here
         except (ConfigError, TypeError, ValueError) as err:
@@ -177,11 +180,13 @@ class Mission:
         self.failed_node: str | None = None
 
     # ---------------------------------------------------------------- processes
-    def _start(self, domain: int) -> None:
-        (self.out / 'logs').mkdir(parents=True, exist_ok=True)
+    def node_parameters(self) -> dict[str, dict]:
+        """Every node's effective parameters: its YAML, the shared descriptions, the mission's
+        overrides and what the orchestrator sets (written to params.yaml: the run's record)."""
         thresholds = controller_thresholds_deg(self.cfg)
+        out = {}
         for name in NODE_NAMES:
-            over = with_shared(name, self.cfg.node_overrides.get(name), self.cfg.shared())
+            over = {**yaml_params(name), **with_shared(name, self.cfg.node_overrides.get(name), self.cfg.shared())}
             if name == 'plant':
                 # start ticking once the onboard nodes and the recorder are subscribed, so the
                 # bag holds every tick from the first (the delay covers the recorder's
@@ -196,12 +201,22 @@ class Mission:
                     over.setdefault(key, value)
             if name == 'bag_recorder':
                 over['bag_path'] = str(self.bag)
-            self.logs[name] = open(self.out / 'logs' / f'{name}.log', 'w')
-            self.procs[name] = start_process(name, domain, over, self.logs[name], config_path(name))
+            out[name] = over
+        return out
+
+    def _start(self, domain: int) -> None:
+        (self.out / 'logs').mkdir(parents=True, exist_ok=True)
+        params_file = self.out / 'params.yaml'
+        params_file.write_text(yaml.safe_dump({name: {'ros__parameters': values}
+                                               for name, values in self.node_parameters().items()}, sort_keys=True))
+        groups = {'composed': 'composed'} if self.cfg.composed else {name: name for name in NODE_NAMES}
+        for proc_name, exe in groups.items():
+            self.logs[proc_name] = open(self.out / 'logs' / f'{proc_name}.log', 'w')
+            self.procs[proc_name] = start_process(exe, domain, None, self.logs[proc_name], params_file)
 
     def stop_all(self) -> None:
         """SIGINT every process (recorder last), then SIGKILL what is left after 10 s."""
-        order = [n for n in NODE_NAMES if n != 'bag_recorder'] + ['bag_recorder']
+        order = [n for n in self.procs if n != 'bag_recorder'] + (['bag_recorder'] if 'bag_recorder' in self.procs else [])
         for name in order:
             p = self.procs.get(name)
             if p is None or p.poll() is not None:
@@ -355,7 +370,8 @@ class Mission:
             raise Stop(0, f'sim time limit {self.cfg.duration_s:g} s reached')
 
 
-def run(config: Path | None, out: Path | None, hops: int | None, duration: float | None, realtime: bool) -> int:
+def run(config: Path | None, out: Path | None, hops: int | None, duration: float | None, realtime: bool,
+        composed: bool = False) -> int:
     """`deprover mission`: returns the exit status."""
     cfg = load_mission(config)
     if hops is not None:
@@ -367,9 +383,11 @@ def run(config: Path | None, out: Path | None, hops: int | None, duration: float
             raise UsageError(f'--duration = {duration!r} s is outside the allowed range (0, 1e6]')
         cfg.duration_s = duration
     cfg.realtime = cfg.realtime or realtime
+    cfg.composed = cfg.composed or composed
     out = Path(out) if out else Path(os.environ.get('DEPROVER_ROOT', '.')) / 'out' / time.strftime('mission-%Y%m%d-%H%M%S')
     print(f'[mission] {cfg.name}: {cfg.hops} hops of {cfg.hop_torque_nm:g} N m, up to {cfg.duration_s:g} s of sim '
-          f'time, {"real time" if cfg.realtime else "lockstep"}; output {out}', flush=True)
+          f'time, {"real time" if cfg.realtime else "lockstep"}{", composed" if cfg.composed else ""}; output {out}',
+          flush=True)
     code, _ = Mission(cfg, out, printer=lambda s: print(s, flush=True)).run()
     return code
 

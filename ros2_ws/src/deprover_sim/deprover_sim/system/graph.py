@@ -16,6 +16,7 @@ NODES = {  # name -> (package, executable)
     'motor_driver': ('deprover_control', 'motor_driver'),
     'bag_recorder': ('deprover_sim', 'bag_recorder'),
 }
+EXECUTABLES = {**NODES, 'composed': ('deprover_sim', 'composed')}   # processes the orchestrator starts
 # shared descriptions -> the nodes that declare them (set once, applied to each)
 SHARED = {'rover': ('plant', 'attitude_estimator', 'thermal_controller'), 'motor': ('plant', 'motor_driver')}
 
@@ -81,7 +82,7 @@ def yaml_params(name: str) -> dict:
 def executable(name: str) -> Path:
     """lib/<pkg>/<exe> under the package's install prefix (the ament index)."""
     from ament_index_python.packages import get_package_prefix
-    pkg, exe = NODES[name]
+    pkg, exe = EXECUTABLES[name]
     path = Path(get_package_prefix(pkg)) / 'lib' / pkg / exe
     if not os.access(path, os.X_OK):
         raise FileNotFoundError(f'{path}: no executable {exe} of package {pkg} (run scripts/setup.sh)')

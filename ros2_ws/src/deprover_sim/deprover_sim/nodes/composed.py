@@ -1,0 +1,32 @@
+"""composed: the whole graph in one process on one executor (the ROS 2 component-container
+idea): plant, attitude_estimator, thermal_controller, motor_driver and, if `bag_recorder`
+parameters are given (its bag_path), the bag recorder. Same topics, same parameters (one
+node-scoped params file), same results as one process per node; no inter-process hops.
+
+    ros2 run deprover_sim composed --ros-args --params-file all_nodes.yaml
+"""
+from __future__ import annotations
+
+import sys
+
+from deprover_control.nodes.attitude_estimator import AttitudeEstimatorNode
+from deprover_control.nodes.common import run_nodes
+from deprover_control.nodes.motor_driver import MotorDriverNode
+from deprover_control.nodes.thermal_controller import ThermalControllerNode
+from deprover_sim.nodes.bag_recorder import BagRecorderNode
+from deprover_sim.nodes.plant import PlantNode
+
+# the recorder first (its subscriptions match before the plant ticks), the plant last
+ONBOARD = [AttitudeEstimatorNode, ThermalControllerNode, MotorDriverNode]
+
+
+def main(args=None) -> int:
+    argv = sys.argv if args is None else args
+    with_recorder = '--no-recorder' not in argv
+    argv = [a for a in argv if a != '--no-recorder']
+    factories = ([BagRecorderNode] if with_recorder else []) + ONBOARD + [PlantNode]
+    return run_nodes(factories, argv)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
