@@ -75,7 +75,15 @@ def test_bag_has_every_topic_with_complete_metadata(mission):
     ticks = counts['/imu']
     assert counts['/joint_states'] == counts['/contact_switches'] == ticks
     assert abs(counts['/motor/pwm'] - ticks) <= 1 and abs(counts['/attitude'] - ticks) <= 1
-    assert counts['/sun_sensor'] == pytest.approx(ticks / 5, abs=2)
+    # a sun sample at every tick that holds a multiple of its 0.1 s period (ticks.sample_due)
+    from deprover_control.ticks import sample_due
+    stamps = [0]
+    with AnyReader([out / 'bag']) as reader:
+        conn = [c for c in reader.connections if c.topic == '/imu']
+        stamps = [reader.deserialize(raw, c.msgtype).header.stamp for c, _, raw in reader.messages(connections=conn)]
+    ns = [s.sec * 1_000_000_000 + s.nanosec for s in stamps]
+    due = sum(sample_due(p, t, 100_000_000) for p, t in zip([None] + ns[:-1], ns))
+    assert counts['/sun_sensor'] == due
     assert counts['/hop/_action/feedback'] > 100
 
 
@@ -134,7 +142,7 @@ def _read_until(proc: subprocess.Popen, text: str, timeout: float) -> str:
 def test_a_node_killed_mid_mission_leaves_a_valid_bag_and_names_the_node(tmp_path):
     proc, out = _start_mission(tmp_path)
     try:
-        _read_until(proc, 'goal accepted', 120)
+        _read_until(proc, 'goal(s) queued', 120)
         time.sleep(2.0)
         pids = subprocess.run(['pgrep', '-f', 'lib/deprover_control/motor_driver'], capture_output=True, text=True)
         for pid in pids.stdout.split():
@@ -154,7 +162,7 @@ def test_a_node_killed_mid_mission_leaves_a_valid_bag_and_names_the_node(tmp_pat
 def test_ctrl_c_stops_every_process_and_closes_the_bag(tmp_path):
     proc, out = _start_mission(tmp_path)
     try:
-        _read_until(proc, 'goal accepted', 120)
+        _read_until(proc, 'goal(s) queued', 120)
         time.sleep(1.0)
         os.kill(proc.pid, signal.SIGINT)
         rest, _ = proc.communicate(timeout=120)

@@ -75,9 +75,12 @@ def run_hop(plant: dict | None = None, controller: dict | None = None, start_del
         h.close()
 
 
+FIFTY_HZ = {'multirate': False}     # every tick at 50 Hz (the schedule the 401-tick comparison counts)
+
+
 @pytest.fixture(scope='module')
 def nominal_hop():
-    return run_hop()
+    return run_hop(controller=FIFTY_HZ)
 
 
 def _liftoff_index(truth) -> int:
@@ -145,7 +148,7 @@ def test_lockstep_runs_with_the_same_seed_give_identical_truth(nominal_hop):
     # a second, shorter run: compare the first 8 s of sim time (push, lift-off, first lid moves)
     h = RosHarness()
     try:
-        make_graph(h, plant={'start_delay_s': 2.0, 'max_sim_time_s': 8.0})
+        make_graph(h, plant={'start_delay_s': 2.0, 'max_sim_time_s': 8.0}, controller=FIFTY_HZ)
         node, rec2 = observe(h)
         goal = send_hop(h, node)
         before2 = not rec2.truth
@@ -290,7 +293,7 @@ def test_an_integer_for_a_float_parameter_is_accepted_and_an_unknown_parameter_i
     from deprover_control.nodes.common import ParameterError
     from deprover_sim.system.graph import make_node
     plant = ros.add_node(make_node(ros.context, 'plant', truth_rate_hz=10, gravity_g=1))
-    assert plant.truth_every == 5 and plant.core.cfg.gravity_mps2 == pytest.approx(9.80665, rel=1e-12)
+    assert plant.truth_period_ns == 100_000_000 and plant.core.cfg.gravity_mps2 == pytest.approx(9.80665, rel=1e-12)
     with pytest.raises(ParameterError, match='unknown parameter no_such_param for node motor_driver'):
         make_node(ros.context, 'motor_driver', no_such_param=3)
     with pytest.raises(ParameterError, match=r'parameter ratio_h = 1.5 is outside the allowed range \(0, 1\)'):

@@ -12,11 +12,11 @@ import pytest
 from deprover_control.params import ConfigError
 from deprover_control.controller import ControllerConfig, Inputs, PhaseEdges, ThermalControllerCore
 from deprover_control.enums import ControllerStateId as S
-from deprover_control.enums import EventCode, HopMode, MotorMode, Opcode, Phase, Severity, Status
+from deprover_control.enums import EventCode, HopMode, HopStart, MotorMode, Opcode, Phase, Severity, Status
 from deprover_control.units import NS_PER_S, kelvin, seconds_to_ns
 
 TICK_NS = 20_000_000                  # the 50 Hz control tick
-CFG = ControllerConfig()
+CFG = ControllerConfig(multirate=False)   # every tick at 50 Hz (the period tests use their own)
 TH1, TH2, H = CFG.theta_th1_rad, CFG.theta_th2_rad, CFG.hysteresis_rad
 WARM_K = kelvin(20.0)                 # well inside every temperature limit and above the cold guard
 FACING_SPACE = 0.0                    # theta_R = 0: radiator up, outside (th1 - h, th2 + h)
@@ -126,7 +126,7 @@ def test_a_nominal_hop_walks_fig_2():
 
 COMMANDS = [
     # state, mode, target, max torque, max rate (HOP: the goal torque, its own limit)
-    (S.CLOSED, MotorMode.POSITION, 0.0, CFG.lid_torque_nm, CFG.lid_rate_radps),
+    (S.CLOSED, MotorMode.OFF, 0.0, CFG.lid_torque_nm, CFG.lid_rate_radps),     # at rest, lid on its stop
     (S.HOP, MotorMode.TORQUE, HOP_TORQUE_NM, HOP_TORQUE_NM, 100.0),
     (S.OPEN, MotorMode.POSITION, math.pi, CFG.lid_torque_nm, CFG.lid_rate_radps),
     (S.FLIGHT_CLOSED, MotorMode.POSITION, 0.0, CFG.lid_torque_nm, CFG.lid_rate_radps),
@@ -140,6 +140,16 @@ def test_each_state_commands_its_deployment(state, mode, target, max_torque, max
     cmd = Rover().into(state).core.command()
     # exact: the command copies configuration values, no arithmetic
     assert (cmd.mode, cmd.target, cmd.max_torque_nm, cmd.max_rate_radps) == (mode, target, max_torque, max_rate)
+
+
+def test_closed_with_the_lid_off_its_stop_drives_it_closed():
+    r = Rover().into(S.CLOSED)
+    out = r.ground(hinge_rad=CFG.lid_settled_rad + EPS_RAD)
+    assert (out.command.mode, out.command.target) == (MotorMode.POSITION, 0.0)
+    out = r.ground(hinge_rad=0.0, hinge_rate_radps=2 * CFG.still_rate_radps)   # still moving
+    assert out.command.mode == MotorMode.POSITION
+    out = r.ground(hinge_rad=0.0, hinge_rate_radps=0.0)
+    assert out.command.mode == MotorMode.OFF
 
 
 # ---------------------------------------------------------------------- CLOSED -> HOP
@@ -731,3 +741,101 @@ def test_a_tick_without_phase_keeps_a_flying_rover_in_flight():
     out = r.tick(attitude_rad=FACING_SPACE, phase=None)
     assert out.state == S.OPEN
     assert r.core.phase == Phase.IN_FLIGHT
+
+
+# ---------------------------------------------------------------------- scheduled goals (queue)
+MULTI = ControllerConfig()                 # the multi-rate schedule (the default)
+
+
+def _queue(r: Rover, start: HopStart, at_s: float = 0.0, key: str = 'g') -> None:
+    ok, why = r.core.request_hop(HopMode.TORQUE, HOP_TORQUE_NM, 0.0, start, at_s, key)
+    assert ok, why
+
+
+def test_a_goal_at_a_sim_time_starts_at_the_first_tick_at_or_after_it():
+    r = Rover().into(S.CLOSED)
+    _queue(r, HopStart.AT_TIME, at_s=0.1)
+    states = []
+    while r.t < seconds_to_ns(0.12):
+        states.append((r.t + TICK_NS, r.ground().state))
+    started = [t for t, st in states if st == S.HOP]
+    assert started[0] == seconds_to_ns(0.1)
+
+
+def test_goals_when_settled_start_one_after_the_other_in_order():
+    r = Rover().into(S.CLOSED)
+    _queue(r, HopStart.WHEN_SETTLED, key='first')
+    _queue(r, HopStart.WHEN_SETTLED, key='second')
+    out = r.ground()
+    assert out.state == S.HOP and out.hop_started == 'first' and [g.key for g in r.core.queue] == ['second']
+
+
+def test_a_goal_now_is_refused_while_goals_are_queued_and_a_passed_time_is_refused():
+    r = Rover().into(S.CLOSED)
+    r.ground()
+    _queue(r, HopStart.AT_TIME, at_s=100.0)
+    ok, why = r.core.request_hop(HopMode.TORQUE, HOP_TORQUE_NM, 0.0, HopStart.NOW)
+    assert not ok and 'queued goal(s) come first' in why
+    ok, why = r.core.request_hop(HopMode.TORQUE, HOP_TORQUE_NM, 0.0, HopStart.AT_TIME, 0.0)
+    assert not ok and 'has passed' in why
+
+
+def test_safe_aborts_the_queued_goals():
+    r = Rover().into(S.CLOSED)
+    _queue(r, HopStart.AT_TIME, at_s=100.0, key='a')
+    _queue(r, HopStart.AT_TIME, at_s=200.0, key='b')
+    r.core.service(Opcode.SAFE, [])
+    out = r.ground()
+    assert out.aborted == ['a', 'b'] and r.core.queue == []
+    assert EventCode.GOALS_ABORTED in [e.code for e in out.events]
+
+
+def test_a_lost_input_enters_safe_at_once_naming_it():
+    r = Rover().into(S.OPEN)
+    r.core.input_lost('attitude estimate stale', '/attitude')
+    out = r.flight(FACING_SPACE)
+    assert out.state == S.SAFE and out.reason == 'attitude estimate stale (/attitude lost: lockstep timeout)'
+    assert r.hops and not r.hops[-1].success
+
+
+# ---------------------------------------------------------------------- the control period
+def test_the_period_is_fast_while_hopping_and_long_at_rest():
+    r = Rover(MULTI).into(S.CLOSED)
+    assert r.ground().period_ns == seconds_to_ns(MULTI.rest_period_s)
+    r.hop()
+    assert r.ground().period_ns == seconds_to_ns(MULTI.fast_period_s)
+
+
+def test_at_rest_the_period_ends_at_the_next_scheduled_goal():
+    r = Rover(MULTI).into(S.CLOSED)
+    _queue(r, HopStart.AT_TIME, at_s=1.0)
+    out = r.ground()
+    assert r.t + out.period_ns == seconds_to_ns(1.0)
+
+
+def test_in_flight_with_the_lid_settled_the_period_ends_at_the_close_margin_and_the_next_switch():
+    r = Rover(MULTI).into(S.OPEN)
+    out = r.flight(FACING_SPACE, hinge_rad=math.pi, hinge_rate_radps=0.0, time_to_landing_s=100.0)
+    assert out.period_ns == seconds_to_ns(MULTI.flight_period_s)
+    out = r.flight(FACING_SPACE, hinge_rad=math.pi, hinge_rate_radps=0.0, time_to_landing_s=MULTI.close_margin_s + 0.1)
+    assert out.period_ns == seconds_to_ns(0.1)
+    # turning toward th1 at 0.2 rad/s from 0.05 rad before it: the next tick at the switch
+    out = r.flight(TH1 - 0.05, hinge_rad=math.pi, hinge_rate_radps=0.0, rate_radps=0.2)
+    assert out.period_ns == seconds_to_ns(0.05 / 0.2)
+
+
+def test_the_period_is_fast_while_the_lid_moves_and_without_multirate():
+    r = Rover(MULTI).into(S.OPEN)
+    assert r.flight(FACING_SPACE, hinge_rad=math.pi / 2, hinge_rate_radps=0.5).period_ns == seconds_to_ns(0.02)
+    r50 = Rover().into(S.CLOSED)
+    assert r50.ground().period_ns == seconds_to_ns(CFG.fast_period_s)
+
+
+def test_closed_before_landing_the_landing_is_fast_and_the_bounces_after_it_slow():
+    r = Rover(MULTI).into(S.CLOSE_BEFORE_LANDING)
+    out = r.flight(FACING_SURFACE, hinge_rad=0.0, hinge_rate_radps=0.0)
+    assert out.period_ns == seconds_to_ns(MULTI.fast_period_s)               # the landing to come
+    r.ground(hinge_rad=0.0, rate_radps=0.3)                                   # touchdown
+    out = r.flight(FACING_SURFACE, hinge_rad=0.0, hinge_rate_radps=0.0)      # a bounce flight
+    assert out.state == S.CLOSE_BEFORE_LANDING and out.period_ns == seconds_to_ns(MULTI.flight_period_s)
+    assert r.ground(hinge_rad=0.0, rate_radps=0.3).period_ns == seconds_to_ns(MULTI.fast_period_s)

@@ -80,7 +80,7 @@ def test_duty_for(model, tau, rate, duty):
 
 # ---------------------------------------------------------------------- validate_command / rejection
 BAD_COMMANDS = [
-    ('mode 2', Command(2, 0.0, 5e-3, 1.0, 1, 0), 'mode = 2'),
+    ('mode 3', Command(3, 0.0, 5e-3, 1.0, 1, 0), 'mode = 3'),
     ('mode -1', Command(-1, 0.0, 5e-3, 1.0, 1, 0), 'mode = -1'),
     ('target nan', pos(target=math.nan), 'target = nan'),
     ('target inf', torque(math.inf), 'target = inf'),
@@ -203,6 +203,14 @@ def test_a_non_finite_encoder_sample_gives_duty_0_and_an_event(theta, thd):
     (ev,) = out.events
     assert (ev.code, ev.severity) == (EventCode.ENCODER_INVALID, Severity.WARNING_HI)
     assert core.step(TICK_NS, 0.0, 0.0).duty > 0     # the next good sample drives again
+
+
+def test_off_mode_turns_the_motor_off_whatever_the_hinge_does():
+    core = MotorDriverCore(DriverConfig())
+    core.command(Command(MotorMode.OFF, 0.0, 5e-3, 1.0, 1, 0))
+    for theta, rate in ((0.0, 0.0), (0.3, 0.5), (-0.1, -2.0)):
+        out = core.step(0, theta, rate)
+        assert (out.duty, out.enable, out.torque_nm) == (0.0, False, 0.0)
 
 
 # ---------------------------------------------------------------------- stall
@@ -329,89 +337,99 @@ def test_torque_mode_never_stalls():
         assert out.enable and out.events == []
 
 
-# ---------------------------------------------------------------------- CommandMatcher
-S1, S2, S3 = 20_000_000, 40_000_000, 60_000_000
-WAIT = 0.25          # a binary fraction: the wait-clock arithmetic below is exact
+# ---------------------------------------------------------------------- CommandMatcher (strict lockstep)
+WAIT = 0.05           # the node's command_wait_s [s of its wait clock]
+T1, T2, T3 = 20_000_000, 40_000_000, 60_000_000
 
 
-def test_sample_then_command_is_answered_on_the_command():
+def test_sample_then_its_command_is_answered_on_the_command_with_it():
     m = CommandMatcher(WAIT)
-    assert m.on_sample(S1, 0.1, 0.2, now=0.0) == []
-    assert m.on_command(S1) == [(S1, 0.1, 0.2)]
+    assert m.on_sample(T1, 0.1, 0.2, now=0.0) == []
+    assert m.on_command(T1) == [(T1, 0.1, 0.2, True)]
 
 
-def test_command_then_sample_is_answered_at_once():
+def test_command_then_its_sample_is_answered_at_once():
     m = CommandMatcher(WAIT)
-    assert m.on_command(S1) == []
-    assert m.on_sample(S1, 0.1, 0.2, now=0.0) == [(S1, 0.1, 0.2)]
+    assert m.on_command(T1) == []
+    assert m.on_sample(T1, 0.1, 0.2, now=0.0) == [(T1, 0.1, 0.2, True)]
 
 
 def test_a_command_of_another_stamp_answers_nothing():
     m = CommandMatcher(WAIT)
-    m.on_sample(S2, 0.1, 0.2, now=0.0)
-    assert m.on_command(S1) == []
-    assert m.on_command(S3) == []
+    m.on_sample(T1, 0.1, 0.2, now=0.0)
+    assert m.on_command(T2) == []
+    assert m.waiting.keys() == {T1}
 
 
-def test_a_wait_expires_at_wait_s_not_before():
+def test_a_sample_is_waited_for_up_to_wait_s_and_not_a_moment_less():
     m = CommandMatcher(WAIT)
-    m.on_sample(S1, 0.1, 0.2, now=1.0)
-    assert m.expire(1.0 + WAIT - 2 ** -20) == []
-    assert m.expire(1.0 + WAIT) == [(S1, 0.1, 0.2)]
+    m.on_sample(T1, 0.1, 0.2, now=0.0)
+    assert m.expire(WAIT) == []                           # exactly wait_s: still waiting
+    assert m.expire(math.nextafter(WAIT, 1.0)) == [(T1, 0.1, 0.2, False)]
 
 
-def test_expiry_answers_in_stamp_order_older_samples_first():
+def test_an_expired_sample_is_answered_without_a_command_never_with_an_older_one():
     m = CommandMatcher(WAIT)
-    m.on_sample(S3, 3.0, 0.0, now=0.0)               # the newest arrived first
-    m.on_sample(S1, 1.0, 0.0, now=0.5)
-    m.on_sample(S2, 2.0, 0.0, now=0.5)
-    # S3's wait ran out: it is answered, and every older sample before it
-    assert m.expire(WAIT) == [(S1, 1.0, 0.0), (S2, 2.0, 0.0), (S3, 3.0, 0.0)]
+    m.on_command(T1)
+    assert m.on_sample(T1, 0.1, 0.0, now=0.0) == [(T1, 0.1, 0.0, True)]
+    m.on_sample(T2, 0.2, 0.0, now=1.0)                    # command T2 never comes
+    assert m.expire(2.0) == [(T2, 0.2, 0.0, False)]
+
+
+def test_expiry_answers_in_stamp_order_and_leaves_newer_samples_waiting():
+    m = CommandMatcher(WAIT)
+    m.on_sample(T2, 0.2, 0.0, now=0.00)
+    m.on_sample(T1, 0.1, 0.0, now=0.01)
+    m.on_sample(T3, 0.3, 0.0, now=1.00)
+    assert m.expire(0.2) == [(T1, 0.1, 0.0, False), (T2, 0.2, 0.0, False)]
+    assert m.waiting.keys() == {T3}
+
+
+def test_after_a_timeout_samples_are_answered_at_once_until_a_command_comes_back():
+    m = CommandMatcher(WAIT)
+    m.on_sample(T1, 0.1, 0.0, now=0.0)
+    assert m.expire(1.0) == [(T1, 0.1, 0.0, False)]
+    assert m.on_sample(T2, 0.2, 0.0, now=1.0) == [(T2, 0.2, 0.0, False)]      # commands lost: no wait
+    assert m.on_command(T3) == []
+    assert m.on_sample(T3, 0.3, 0.0, now=1.1) == [(T3, 0.3, 0.0, True)]       # back: paired again
+    m.on_sample(T3 + T1, 0.4, 0.0, now=1.2)
+    assert m.waiting.keys() == {T3 + T1}                                      # and waited for
+
+
+def test_a_command_answers_older_samples_first_those_without_their_command():
+    m = CommandMatcher(WAIT)
+    m.on_sample(T1, 0.1, 0.0, now=0.0)
+    m.on_sample(T2, 0.2, 0.0, now=0.0)
+    assert m.on_command(T2) == [(T1, 0.1, 0.0, False), (T2, 0.2, 0.0, True)]
+
+
+# the orders lockstep allows: tick 2's sample and command exist only once tick 1 is answered
+ORDERS = [a + b for a in (['s1', 'c1'], ['c1', 's1']) for b in (['s2', 'c2'], ['c2', 's2'])]
+
+
+@pytest.mark.parametrize('order', ORDERS, ids=['-'.join(o) for o in ORDERS])
+def test_each_sample_is_answered_exactly_once_in_stamp_order_with_its_own_command(order):
+    m = CommandMatcher(WAIT)
+    answered = []
+    for step in order:
+        stamp = T1 if step[1] == '1' else T2
+        answered += m.on_sample(stamp, 0.0, 0.0, now=0.0) if step[0] == 's' else m.on_command(stamp)
+    assert answered == [(T1, 0.0, 0.0, True), (T2, 0.0, 0.0, True)]
+
+
+def test_a_sample_older_than_one_answered_is_dropped_and_counted():
+    m = CommandMatcher(WAIT)
+    m.on_command(T2)
+    assert m.on_sample(T2, 0.0, 0.0, now=0.0) == [(T2, 0.0, 0.0, True)]
+    assert m.on_sample(T1, 0.0, 0.0, now=0.0) == [] and m.dropped_late == 1
     assert m.expire(10.0) == []
 
 
-def test_expiry_leaves_newer_samples_waiting():
-    m = CommandMatcher(WAIT)
-    m.on_sample(S1, 1.0, 0.0, now=0.0)
-    m.on_sample(S2, 2.0, 0.0, now=0.5)
-    assert m.expire(WAIT) == [(S1, 1.0, 0.0)]
-    assert m.expire(0.5 + WAIT) == [(S2, 2.0, 0.0)]
-
-
-def test_a_command_answers_the_older_samples_first():
-    m = CommandMatcher(WAIT)
-    m.on_sample(S1, 1.0, 0.0, now=0.0)               # its command was lost
-    m.on_sample(S2, 2.0, 0.0, now=0.0)
-    assert m.on_command(S2) == [(S1, 1.0, 0.0), (S2, 2.0, 0.0)]
-
-
-def test_an_early_command_answers_older_waiting_samples_when_its_sample_comes():
-    m = CommandMatcher(WAIT)
-    assert m.on_command(S2) == []
-    m.on_sample(S1, 1.0, 0.0, now=0.0)
-    assert m.on_sample(S2, 2.0, 0.0, now=0.0) == [(S1, 1.0, 0.0), (S2, 2.0, 0.0)]
-
-
-def test_wait_s_0_answers_immediately():
-    m = CommandMatcher(0.0)
-    assert m.on_sample(S1, 1.0, 0.0, now=0.0) == [(S1, 1.0, 0.0)]
-    assert m.on_sample(S2, 2.0, 0.0, now=0.0) == [(S2, 2.0, 0.0)]
-
-
-@pytest.mark.parametrize('order', [
-    ['s1', 'c1', 's2', 'c2', 'x'], ['c1', 's1', 'c2', 's2', 'x'], ['s1', 's2', 'c2', 'c1', 'x'],
-    ['s1', 's2', 'x', 'c1', 'c2'], ['c2', 's1', 's2', 'c1', 'x'], ['s2', 's1', 'x', 'c2', 'c1'],
-    ['s1', 'c1', 'c1', 's2', 'x', 'x'],
-])
-def test_each_sample_is_answered_exactly_once_in_stamp_order(order):
-    m = CommandMatcher(WAIT)
-    stamps = {'1': S1, '2': S2}
-    answered = []
-    for ev in order:
-        if ev == 'x':
-            answered += m.expire(100.0)
-        elif ev[0] == 's':
-            answered += m.on_sample(stamps[ev[1]], float(ev[1]), 0.0, now=0.0)
-        else:
-            answered += m.on_command(stamps[ev[1]])
-    assert answered == [(S1, 1.0, 0.0), (S2, 2.0, 0.0)]
+def test_a_tick_without_its_command_outputs_duty_0_and_the_watchdog_keeps_counting():
+    core = MotorDriverCore(DriverConfig())
+    core.command(Command(MotorMode.TORQUE, 1e-3, 1e-3, 100.0, 1, 0))
+    assert core.step(0, 0.0, 0.0).enable
+    out = core.step(T1, 0.0, 0.0, command_for_tick=False)
+    assert (out.duty, out.enable, out.events) == (0.0, False, [])
+    late = core.step(seconds_to_ns(0.6), 0.0, 0.0, command_for_tick=False)     # past the 0.5 s timeout
+    assert [e.code for e in late.events] == [EventCode.WATCHDOG]

@@ -102,3 +102,33 @@ def test_max_pending_overflow_releases_everything_pending_as_partial():
     assert [(t.stamp_ns, t.partial) for t in ticks] == [(s, True) for s in stamps]
     assert asm.last_released_ns == stamps[3]
     assert asm.add('contacts', stamps[3], 'late') == [] and asm.dropped_late == 1
+
+
+# ---------------------------------------------------------------------- strict lockstep: deadlines
+def test_an_incomplete_tick_is_waited_for_then_released_partial_with_what_it_lacks():
+    asm = TickAssembler(('a', 'b'))
+    assert asm.add('a', 20, 'x', now=0.0) == []
+    assert asm.expire(1.0, deadline_s=1.0) == []                 # exactly the deadline: still waiting
+    (tick,) = asm.expire(1.5, deadline_s=1.0)
+    assert (tick.stamp_ns, tick.partial, tick.missing, tick.inputs) == (20, True, ('b',), {'a': 'x'})
+
+
+def test_a_lost_channel_is_not_waited_for_until_it_comes_back():
+    asm = TickAssembler(('a', 'b'))
+    asm.add('a', 20, 1, now=0.0)
+    asm.expire(5.0, deadline_s=1.0)                              # b lost
+    (tick,) = asm.add('a', 40, 2, now=5.0)                       # released at once without b
+    assert tick.partial and tick.missing == ()                   # b excused, not missing
+    assert asm.add('b', 60, 3, now=6.0) == []                    # b is back: waited for again
+    assert [t.stamp_ns for t in asm.add('a', 60, 4, now=6.0)] == [60]
+
+
+def test_sample_due_marks_the_ticks_that_hold_a_multiple_of_the_period():
+    from deprover_control.ticks import sample_due
+    period = 100_000_000
+    assert sample_due(None, 0, period)                           # the first tick
+    assert not sample_due(0, 20_000_000, period)
+    assert sample_due(80_000_000, 100_000_000, period)           # lands on the multiple
+    assert sample_due(90_000_000, 110_000_000, period)           # straddles it
+    assert not sample_due(100_000_000, 190_000_000, period)
+    assert sample_due(0, 5_000_000_000, period)                  # a long tick: one sample

@@ -19,11 +19,11 @@ import math
 from dataclasses import dataclass, field
 
 from deprover_control.enums import ControllerStateId as S
-from deprover_control.enums import EventCode, HopMode, MotorMode, Opcode, Phase, Severity, Status
+from deprover_control.enums import EventCode, HopMode, HopStart, MotorMode, Opcode, Phase, Severity, Status
 from deprover_control.events import CoreEvent
 from deprover_control.params import DEG, DEGC, DELTA_DEGC, ConfigError, check_fields, spec
 from deprover_control.rover import RoverDescription
-from deprover_control.thermal_law import LawConfig, decide
+from deprover_control.thermal_law import LawConfig, decide, switch_distance
 from deprover_control.units import NS_PER_S, celsius, seconds_to_ns
 
 HOPPING = (S.HOP, S.OPEN, S.FLIGHT_CLOSED, S.CLOSE_BEFORE_LANDING)
@@ -67,6 +67,16 @@ class ControllerConfig:
     closed_tolerance_rad: float = spec(5.0, 'hinge within this of 0 at touchdown: landed closed', edge=DEG,
                                        lo=0.0, hi=90.0, lo_open=True)
     passive: bool = spec(False, 'a passive rover: no deployment law, lid held closed in flight')
+    multirate: bool = spec(True, 'choose the control period by mode (else every tick at fast_period_s)')
+    fast_period_s: float = spec(0.02, 'control period while the hinge moves or the rover is in contact '
+                                      'dynamics', 's', lo=1e-3, hi=1.0)
+    flight_period_s: float = spec(0.5, 'control period in ballistic flight with the lid settled', 's',
+                                  lo=1e-3, hi=10.0)
+    rest_period_s: float = spec(5.0, 'control period at rest on the ground with the lid closed and still', 's',
+                                lo=1e-3, hi=60.0)
+    lid_settled_rad: float = spec(1.0, 'lid within this of its target (and slower than still_rate) is settled',
+                                  edge=DEG, lo=0.0, hi=45.0, lo_open=True)
+    still_rate_radps: float = spec(2e-3, 'attitude and hinge rates below this: still', 'rad/s', lo=0.0, lo_open=True)
     open_rad: float = math.pi                  # fully open: the radiator sees the whole hemisphere
     rover: RoverDescription = field(default_factory=RoverDescription)
 
@@ -114,6 +124,7 @@ class Inputs:
     time_since_liftoff_s: float = math.nan
     liftoff_v: tuple[float, float] = (math.nan, math.nan)
     hinge_rad: float | None = None
+    hinge_rate_radps: float | None = None
 
 
 @dataclass
@@ -122,6 +133,16 @@ class DeployCmd:
     target: float
     max_torque_nm: float
     max_rate_radps: float
+
+
+@dataclass(frozen=True)
+class HopGoal:
+    """An accepted hop goal waiting in the queue."""
+
+    key: object                 # the node's handle for it (the action goal id)
+    torque_nm: float
+    start: HopStart = HopStart.NOW
+    start_ns: int = 0           # AT_TIME: the earliest tick stamp [ns]
 
 
 @dataclass
@@ -140,6 +161,10 @@ class Output:
     reason: str
     events: list[CoreEvent] = field(default_factory=list)
     hop_done: HopOutcome | None = None
+    period_ns: int = 0                           # control period to the next tick [ns]
+    hop_started: object | None = None            # key of the goal that started at this tick
+    hop_finished: object | None = None           # key of the goal hop_done belongs to
+    aborted: list = field(default_factory=list)  # keys of queued goals dropped at this tick
 
 
 class PhaseEdges:
@@ -186,8 +211,18 @@ class ThermalControllerCore:
         self.liftoff_v = (math.nan, math.nan)
         self.edges = PhaseEdges()
         self.last_hinge = 0.0
+        self.last_hinge_rate = 0.0
+        self.last_rate = 0.0
+        self._attitude = 0.0
+        self.last_ttl_s = math.nan
+        self.period_ns = seconds_to_ns(cfg.fast_period_s)
         self._pending_events: list[CoreEvent] = []
         self._pending_hop: HopOutcome | None = None
+        self.queue: list[HopGoal] = []           # accepted goals not started yet, in order
+        self.active: object | None = None       # key of the goal being flown
+        self._started: object | None = None
+        self._finished: object | None = None
+        self._aborted: list = []
 
     @property
     def phase(self) -> Phase:
@@ -210,6 +245,9 @@ class ThermalControllerCore:
                   if self.touchdown_ns is not None and self.liftoff_ns is not None else math.nan)
         speed = math.hypot(*self.liftoff_v) if all(map(math.isfinite, self.liftoff_v)) else math.nan
         self._pending_hop = HopOutcome(success, flight, speed, self.landing_x, reason)
+        self._finished, self.active = self.active, None
+        self._event(Severity.ACTIVITY_HI, EventCode.HOP_FINISHED, f'hop finished: {reason}', success=float(success),
+                    flight_time_s=flight, liftoff_speed_mps=speed)
 
     def hopping(self) -> bool:
         return self.state in HOPPING
@@ -218,12 +256,23 @@ class ThermalControllerCore:
         c = self.cfg
         if self.state == S.HOP:
             return DeployCmd(MotorMode.TORQUE, self.hop_torque, max(self.hop_torque, 1e-9), 100.0)
+        if self._resting_closed():
+            return DeployCmd(MotorMode.OFF, 0.0, c.lid_torque_nm, c.lid_rate_radps)
         target = c.open_rad if self.state == S.OPEN else 0.0
         return DeployCmd(MotorMode.POSITION, target, c.lid_torque_nm, c.lid_rate_radps)
 
+    def _resting_closed(self) -> bool:
+        """CLOSED on the ground with the lid on its stop and still: the stop holds it, motor off."""
+        c = self.cfg
+        return (self.state == S.CLOSED and self.phase == Phase.ON_GROUND
+                and abs(self.last_hinge) <= c.lid_settled_rad and abs(self.last_hinge_rate) < c.still_rate_radps
+                and abs(self.last_rate) < c.still_rate_radps)
+
     def _output(self) -> Output:
-        out = Output(self.command(), self.state, self.reason, self._pending_events, self._pending_hop)
+        out = Output(self.command(), self.state, self.reason, self._pending_events, self._pending_hop,
+                     self.period_ns, self._started, self._finished, self._aborted)
         self._pending_events, self._pending_hop = [], None
+        self._started, self._finished, self._aborted = None, None, []
         return out
 
     # ------------------------------------------------------------------ inputs
@@ -231,38 +280,91 @@ class ThermalControllerCore:
         self.temp_ns = stamp_ns
         self.temp_k = temp_k
 
-    def request_hop(self, mode: int, torque_nm: float, speed_mps: float) -> tuple[bool, str]:
-        """Validate a Hop goal; (accepted, reason). Accepted goals start HOP at once."""
+    def check_hop(self, mode: int, torque_nm: float, speed_mps: float, start: int = HopStart.NOW,
+                  start_time_s: float = 0.0) -> tuple[float | None, str]:
+        """Validate a Hop goal: (hop torque [N m], 'ok') or (None, why not). A goal to start NOW
+        needs the rover ready (CLOSED on the ground, not hopping); queued ones only valid values."""
         c = self.cfg
         if mode == HopMode.TORQUE:
             if not (isinstance(torque_nm, float) and math.isfinite(torque_nm)) or not 0 < torque_nm <= c.max_hop_torque_nm:
-                return False, f'torque_nm = {torque_nm!r} is outside the allowed range (0, {c.max_hop_torque_nm:g}] N m'
+                return None, f'torque_nm = {torque_nm!r} is outside the allowed range (0, {c.max_hop_torque_nm:g}] N m'
             torque = torque_nm
         elif mode == HopMode.SPEED:
             if not (isinstance(speed_mps, float) and math.isfinite(speed_mps)) or speed_mps <= 0:
-                return False, f'target_speed_mps = {speed_mps!r} is outside the allowed range (0, inf) m/s'
+                return None, f'target_speed_mps = {speed_mps!r} is outside the allowed range (0, inf) m/s'
             torque = (speed_mps / c.speed_per_sqrt_torque) ** 2
             if torque > c.max_hop_torque_nm:
-                return False, (f'target_speed_mps = {speed_mps:g} needs {torque:.3g} N m, above the limit '
-                               f'{c.max_hop_torque_nm:g} N m')
+                return None, (f'target_speed_mps = {speed_mps:g} needs {torque:.3g} N m, above the limit '
+                              f'{c.max_hop_torque_nm:g} N m')
         else:
-            return False, f'mode = {mode!r} is not MODE_TORQUE ({HopMode.TORQUE:d}) or MODE_SPEED ({HopMode.SPEED:d})'
+            return None, f'mode = {mode!r} is not MODE_TORQUE ({HopMode.TORQUE:d}) or MODE_SPEED ({HopMode.SPEED:d})'
         predicted = c.speed_per_sqrt_torque * math.sqrt(torque)
         if predicted >= c.escape_velocity_mps:
-            return False, (f'predicted hop speed {predicted:.3g} m/s would exceed the escape velocity '
-                           f'{c.escape_velocity_mps:.3g} m/s')
-        if self.hopping():
-            return False, f'already hopping (state {self.state.name})'
-        if self.state != S.CLOSED:
-            return False, f'not ready: state {self.state.name} ({self.reason})'
-        if self.phase != Phase.ON_GROUND:
-            return False, 'not on the ground'
-        self.hop_torque = torque
+            return None, (f'predicted hop speed {predicted:.3g} m/s would exceed the escape velocity '
+                          f'{c.escape_velocity_mps:.3g} m/s')
+        if start not in tuple(HopStart):
+            return None, f'start = {start!r} is not one of ' + ', '.join(f'START_{s.name} ({s.value})' for s in HopStart)
+        if start == HopStart.AT_TIME:
+            if not (isinstance(start_time_s, float) and math.isfinite(start_time_s)) or start_time_s < 0:
+                return None, f'start_time_s = {start_time_s!r} is outside the allowed range [0, inf) s'
+            if seconds_to_ns(start_time_s) < self.now_ns:
+                return None, (f'start_time_s = {start_time_s:g} s has passed (sim time is '
+                              f'{self.now_ns / NS_PER_S:g} s)')
+        if self.state == S.SAFE:
+            return None, f'not ready: state SAFE ({self.reason})'
+        if start == HopStart.NOW:
+            if self.hopping():
+                return None, f'already hopping (state {self.state.name})'
+            if self.state != S.CLOSED:
+                return None, f'not ready: state {self.state.name} ({self.reason})'
+            if self.phase != Phase.ON_GROUND:
+                return None, 'not on the ground'
+            if self.queue:
+                return None, f'{len(self.queue)} queued goal(s) come first'
+        return torque, 'ok'
+
+    def enqueue_hop(self, goal: HopGoal) -> None:
+        """Queue a validated goal; a NOW goal (or any due goal) starts at once if ready."""
+        self.queue.append(goal)
+        if goal.start == HopStart.NOW:
+            self._start_due_goal()
+
+    def request_hop(self, mode: int, torque_nm: float, speed_mps: float, start: int = HopStart.NOW,
+                    start_time_s: float = 0.0, key: object = None) -> tuple[bool, str]:
+        """Validate and queue a Hop goal; (accepted, reason). A NOW goal starts HOP at once."""
+        torque, why = self.check_hop(mode, torque_nm, speed_mps, start, start_time_s)
+        if torque is None:
+            return False, why
+        self.enqueue_hop(HopGoal(key, torque, HopStart(start), seconds_to_ns(start_time_s)))
+        return True, 'accepted'
+
+    def _ready(self) -> bool:
+        return self.state == S.CLOSED and self.phase == Phase.ON_GROUND
+
+    def _start_due_goal(self) -> None:
+        """Start the head of the queue if it is due and the rover is ready."""
+        if not self.queue or not self._ready():
+            return
+        head = self.queue[0]
+        if head.start == HopStart.AT_TIME and self.now_ns < head.start_ns:
+            return
+        self.queue.pop(0)
+        self.active = head.key
+        self._started = head.key
+        self.hop_torque = head.torque_nm
         self.hop_start_ns = self.now_ns
         self.liftoff_ns = self.touchdown_ns = None
         self.liftoff_v = (math.nan, math.nan)
-        self._go(S.HOP, f'hop goal accepted: {torque:.4g} N m')
-        return True, 'accepted'
+        self._event(Severity.ACTIVITY_HI, EventCode.HOP_STARTED, f'hop started: {head.torque_nm:.4g} N m',
+                    queue_position=0, torque_nm=head.torque_nm)
+        self._go(S.HOP, f'hop goal accepted: {head.torque_nm:.4g} N m')
+
+    def _abort_queue(self, why: str) -> None:
+        if self.queue:
+            self._aborted = [g.key for g in self.queue]
+            self._event(Severity.WARNING_HI, EventCode.GOALS_ABORTED, f'{len(self.queue)} queued hop goal(s) '
+                        f'aborted: {why}', count=len(self.queue))
+            self.queue = []
 
     def service(self, opcode: int, args: list[float]) -> tuple[Status, str]:
         """The command service: (status, message)."""
@@ -271,6 +373,7 @@ class ThermalControllerCore:
         if opcode == Opcode.SAFE:
             if self.hopping():
                 self._end_hop(False, 'SAFE commanded')
+            self._abort_queue('SAFE commanded')
             self._go(S.SAFE, 'SAFE commanded', Severity.WARNING_HI)
             return Status.OK, 'SAFE: closed and holding'
         if opcode == Opcode.RESET:
@@ -307,11 +410,13 @@ class ThermalControllerCore:
             self.first_ns = now_ns
         # an input never received counts as stale once its limit has passed since start
         att_ns = self.first_ns if self.attitude_ns is None else self.attitude_ns
-        if now_ns - att_ns > seconds_to_ns(c.attitude_stale_s):
+        # a tick longer than the fast period is expected: inputs may be that much older
+        allowance = max(0, self.period_ns - seconds_to_ns(c.fast_period_s))
+        if now_ns - att_ns > seconds_to_ns(c.attitude_stale_s) + allowance:
             age = 'never received' if self.attitude_ns is None else f'{(now_ns - att_ns) / NS_PER_S:.2f} s old'
             return f'attitude estimate stale ({age}, limit {c.attitude_stale_s} s)'
         temp_ns = self.first_ns if self.temp_ns is None else self.temp_ns
-        if now_ns - temp_ns > seconds_to_ns(c.temperature_stale_s):
+        if now_ns - temp_ns > seconds_to_ns(c.temperature_stale_s) + allowance:
             return f'temperature stale (limit {c.temperature_stale_s} s)'
         t = self.temp_k
         if t is None:
@@ -325,6 +430,16 @@ class ThermalControllerCore:
             return f'under-temperature {celsius(t):.1f} degC < {celsius(c.safe_temp_min_k):.1f} degC'
         return None
 
+    def input_lost(self, what: str, topic: str) -> None:
+        """A tick's input never came (lockstep timeout): a fault, SAFE at once. `what` says what
+        is now stale (e.g. 'attitude estimate stale'), `topic` where it should have come from."""
+        if self.state != S.SAFE:
+            reason = f'{what} ({topic} lost: lockstep timeout)'
+            if self.hopping():
+                self._end_hop(False, f'SAFE: {reason}')
+            self._abort_queue(f'SAFE: {reason}')
+            self._go(S.SAFE, reason, Severity.WARNING_HI)
+
     def check(self, now_ns: int) -> Output:
         """Periodic check (timer): stale inputs and limits; enters SAFE on a fault."""
         self._check(now_ns)
@@ -337,6 +452,7 @@ class ThermalControllerCore:
             if why:
                 if self.hopping():
                     self._end_hop(False, f'SAFE: {why}')
+                self._abort_queue(f'SAFE: {why}')
                 self._go(S.SAFE, why, Severity.WARNING_HI)
 
     # ------------------------------------------------------------------ the tick
@@ -344,13 +460,21 @@ class ThermalControllerCore:
         self.now_ns = max(self.now_ns, x.stamp_ns)
         if x.attitude_rad is not None and math.isfinite(x.attitude_rad):
             self.attitude_ns = x.stamp_ns
+            self._attitude = x.attitude_rad
         if x.hinge_rad is not None and math.isfinite(x.hinge_rad):
             self.last_hinge = x.hinge_rad
+        if x.hinge_rate_radps is not None and math.isfinite(x.hinge_rate_radps):
+            self.last_hinge_rate = x.hinge_rate_radps
+        if x.rate_radps is not None and math.isfinite(x.rate_radps):
+            self.last_rate = x.rate_radps
+        self.last_ttl_s = x.time_to_landing_s
         liftoff, touchdown = self.edges.update(x.phase)
         c = self.cfg
         self._check(self.now_ns)
         if self.state == S.SAFE:
+            self.period_ns = self._period_ns()
             return self._output()
+        self._start_due_goal()
         if liftoff and self.state == S.HOP:
             since = x.time_since_liftoff_s if math.isfinite(x.time_since_liftoff_s) else 0.0
             self.liftoff_ns = self.now_ns - seconds_to_ns(since)
@@ -377,7 +501,47 @@ class ThermalControllerCore:
                 self._flight_law(x, 'law')
         if self.state == S.CLOSE_BEFORE_LANDING:
             self._settle(x)
+        self._start_due_goal()          # a goal due at this tick starts now, even just after landing
+        self.period_ns = self._period_ns()
         return self._output()
+
+    # ------------------------------------------------------------------ the control period
+    def _lid_settled(self) -> bool:
+        target = self.cfg.open_rad if self.state == S.OPEN else 0.0
+        return (abs(self.last_hinge - target) <= self.cfg.lid_settled_rad
+                and abs(self.last_hinge_rate) < self.cfg.still_rate_radps)
+
+    def _period_ns(self) -> int:
+        """The period to the next tick, chosen by the mode: fast while the hinge moves or the
+        rover is in contact dynamics; the flight period in ballistic flight with the lid settled,
+        shortened to tick at the next law switch and at the close-before-landing margin (closed
+        and bouncing after the landing: the flight period while off the ground); the rest period
+        at rest, shortened to tick at the next scheduled goal [ns]."""
+        c = self.cfg
+        fast = seconds_to_ns(c.fast_period_s)
+        if not c.multirate or self.state in (S.HOP, S.SAFE) or not self._lid_settled():
+            return fast
+        if self.state == S.CLOSE_BEFORE_LANDING:
+            # closed: the landing itself at the fast rate; the bounce flights after it are
+            # ballistic (the contact dynamics between them are not)
+            bouncing = self.touchdown_ns is not None and self.phase == Phase.IN_FLIGHT
+            return seconds_to_ns(c.flight_period_s) if bouncing else fast
+        if self.state in (S.OPEN, S.FLIGHT_CLOSED):
+            period = c.flight_period_s
+            if math.isfinite(self.last_ttl_s):
+                period = min(period, self.last_ttl_s - c.close_margin_s)
+            if not c.passive and abs(self.last_rate) > 0.0 and self.attitude_ns is not None:
+                turn = switch_distance(self.law, self.state == S.OPEN, self._attitude, math.copysign(1.0, self.last_rate))
+                period = min(period, float(turn) / abs(self.last_rate))
+            return max(fast, seconds_to_ns(period))
+        # CLOSED (on the ground)
+        if self.phase != Phase.ON_GROUND or abs(self.last_rate) >= c.still_rate_radps:
+            return fast
+        period = seconds_to_ns(c.rest_period_s)
+        if self.queue:
+            head = self.queue[0]
+            period = min(period, head.start_ns - self.now_ns) if head.start == HopStart.AT_TIME else fast
+        return max(fast, period)
 
     def _flight_law(self, x: Inputs, why: str) -> None:
         if self.cfg.passive:

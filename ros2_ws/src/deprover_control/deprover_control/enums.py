@@ -8,7 +8,7 @@ constants by tests/control/test_enums_match_interfaces.py).
 | EventCode | Event.msg CODE_* |
 | Opcode, Status | Command.srv request and response |
 | MotorMode | DeploymentCommand.msg MODE_* |
-| HopMode | Hop.action goal MODE_* |
+| HopMode, HopStart | Hop.action goal MODE_*, START_* |
 | Phase | AttitudeEstimate.msg and RoverState.msg PHASE_* |
 """
 from __future__ import annotations
@@ -58,6 +58,10 @@ class EventCode(IntEnum):
     COMMAND_REJECTED = 13
     LOCKSTEP_MISS = 14          # stamp_s, missed
     SIMULATION_END = 15         # sim_time_s, missed
+    LOCKSTEP_TIMEOUT = 16       # stamp_s, waited_s: a tick's input did not arrive (text names topic and node)
+    HOP_STARTED = 17            # queue_position (0: the head), torque_nm
+    HOP_FINISHED = 18           # success (1/0), flight_time_s, liftoff_speed_mps
+    GOALS_ABORTED = 19          # count: queued goals dropped (SAFE)
 
 
 class Opcode(IntEnum):
@@ -83,6 +87,7 @@ class MotorMode(IntEnum):
 
     POSITION = 0        # target is a hinge angle [rad]
     TORQUE = 1          # target is a hinge torque [N m]
+    OFF = 2             # motor off: the lid rests on its stop
 
 
 class HopMode(IntEnum):
@@ -90,6 +95,14 @@ class HopMode(IntEnum):
 
     TORQUE = 0          # constant hinge torque
     SPEED = 1           # aim at a lift-off speed
+
+
+class HopStart(IntEnum):
+    """Hop.action goal start: when a queued goal takes effect (at a tick, never at a wall time)."""
+
+    NOW = 0             # at once (the controller must be CLOSED on the ground when it arrives)
+    AT_TIME = 1         # at the first tick at or after start_time_s at which the rover is ready
+    WHEN_SETTLED = 2    # at the first tick at which the rover is ready (CLOSED, on the ground)
 
 
 class Phase(IntEnum):

@@ -12,6 +12,8 @@ and the angle error above `stall_error` for `stall_time_s`: duty 0, an event, la
 new command (a higher sequence number) arrives.
 Command watchdog: the last command older than `command_timeout_s` (sim time): duty 0, enable
 false, an event; cleared by the next fresh command.
+Off mode (MODE_OFF): duty 0, enable false. The controller commands it when the rover rests
+closed on the ground (the stop holds the lid), so the plant can treat the rover as at rest.
 
 `MotorModel` is the motor's data sheet and drive: the plant (the real motor) and the driver
 (what it commands) declare the same parameters from it, so they cannot disagree.
@@ -107,12 +109,13 @@ class Command:
     max_rate_radps: float
     sequence: int
     stamp_ns: int
+    period_ns: int = 0          # control period to the next tick (passed on to the plant) [ns]
 
 
 def validate_command(cmd: Command) -> str | None:
     """None if the command is usable, else why not."""
     if cmd.mode not in tuple(MotorMode):
-        return f'mode = {cmd.mode} is not MODE_POSITION ({MotorMode.POSITION:d}) or MODE_TORQUE ({MotorMode.TORQUE:d})'
+        return f'mode = {cmd.mode} is not one of ' + ', '.join(f'MODE_{m.name} ({m.value})' for m in MotorMode)
     for name in ('target', 'max_torque_nm', 'max_rate_radps'):
         v = getattr(cmd, name)
         if not math.isfinite(v):
@@ -153,7 +156,10 @@ class MotorDriverCore:
         self.cmd = cmd
         return None
 
-    def step(self, stamp_ns: int, theta_rad: float, theta_dot_radps: float) -> DriverOutput:
+    def step(self, stamp_ns: int, theta_rad: float, theta_dot_radps: float,
+             command_for_tick: bool = True) -> DriverOutput:
+        """The duty for the encoder sample of this tick. `command_for_tick` False: the tick's
+        command never came (lockstep timeout): duty 0, the watchdog still counting."""
         events: list[CoreEvent] = []
         dt_ns = 0 if self.last_ns is None else max(0, stamp_ns - self.last_ns)
         self.last_ns = stamp_ns
@@ -168,6 +174,8 @@ class MotorDriverCore:
                                            age_s=age_s, timeout_s=timeout_s))
             self.stale = True
             return DriverOutput(0.0, False, 0.0, events)
+        if not command_for_tick:
+            return DriverOutput(0.0, False, 0.0, events)
         if self.stale:
             events.append(CoreEvent.of(Severity.WARNING_LO, EventCode.WATCHDOG_CLEARED,
                                        'command watchdog cleared: fresh command'))
@@ -179,6 +187,9 @@ class MotorDriverCore:
         if self.stalled_seq is not None and self.stalled_seq == cmd.sequence:
             return DriverOutput(0.0, False, 0.0, events)
         self.stalled_seq = None
+        if cmd.mode == MotorMode.OFF:
+            self.stall_ns = 0
+            return DriverOutput(0.0, False, 0.0, events)
         if cmd.mode == MotorMode.TORQUE:
             tau = max(-cmd.max_torque_nm, min(cmd.max_torque_nm, cmd.target))
         else:
@@ -204,37 +215,53 @@ class MotorDriverCore:
 
 
 class CommandMatcher:
-    """Lockstep pairing of encoder samples with the deployment command of the same stamp.
+    """Strict lockstep pairing of encoder samples with the deployment command of the same stamp.
 
-    An encoder sample of stamp t is answered once the command stamped t has arrived, or, if it
-    has not, once the node's wait for it has expired (`expire`); samples are always answered in
-    stamp order, each once. Pure: the node supplies the wait clock's readings.
+    An encoder sample of stamp t is answered once the command stamped t has arrived, with that
+    command. If it has not arrived within `wait_s` of the node's wait clock (`expire`), the sample
+    is answered without one (`has_command` False: the driver outputs duty 0 and the node reports
+    a lockstep timeout): never with an older command. After such a timeout the commands are
+    lost: samples are answered at once, without one, until a command arrives again. Samples are
+    answered in stamp order, each once. Pure: the node supplies the wait clock's readings.
     """
 
     def __init__(self, wait_s: float) -> None:
         self.wait_s = wait_s
         self.waiting: dict[int, tuple[float, float, float]] = {}   # stamp -> (theta, rate, arrival)
         self.cmd_stamps: set[int] = set()
+        self.last_answered_ns = -1
+        self.dropped_late = 0               # samples older than one already answered
+        self.lost = False                   # a wait timed out and no command has come since
 
-    def _release(self, upto_ns: int) -> list[tuple[int, float, float]]:
-        """Every waiting sample with stamp <= upto, oldest first, removed from the wait."""
-        out = [(s, *self.waiting.pop(s)[:2]) for s in sorted(s for s in self.waiting if s <= upto_ns)]
+    def _release(self, upto_ns: int) -> list[tuple[int, float, float, bool]]:
+        """Every waiting sample with stamp <= upto, oldest first, with whether its command came."""
+        out = [(s, *self.waiting.pop(s)[:2], s in self.cmd_stamps)
+               for s in sorted(s for s in self.waiting if s <= upto_ns)]
         self.cmd_stamps = {s for s in self.cmd_stamps if s > upto_ns}
+        if out:
+            self.last_answered_ns = out[-1][0]
         return out
 
-    def on_command(self, stamp_ns: int) -> list[tuple[int, float, float]]:
+    def on_command(self, stamp_ns: int) -> list[tuple[int, float, float, bool]]:
         """A valid command of this stamp arrived: the samples now to answer."""
+        self.lost = False
         self.cmd_stamps.add(stamp_ns)
         return self._release(stamp_ns) if stamp_ns in self.waiting else []
 
-    def on_sample(self, stamp_ns: int, theta: float, rate: float, now: float) -> list[tuple[int, float, float]]:
+    def on_sample(self, stamp_ns: int, theta: float, rate: float, now: float) -> list[tuple[int, float, float, bool]]:
         """An encoder sample arrived at wait-clock time `now`: the samples now to answer."""
+        if stamp_ns <= self.last_answered_ns:
+            self.dropped_late += 1
+            return []
         self.waiting[stamp_ns] = (theta, rate, now)
-        if self.wait_s <= 0.0 or stamp_ns in self.cmd_stamps:
+        if stamp_ns in self.cmd_stamps or self.lost:
             return self._release(stamp_ns)
         return []
 
-    def expire(self, now: float) -> list[tuple[int, float, float]]:
+    def expire(self, now: float) -> list[tuple[int, float, float, bool]]:
         """Samples whose wait has run out at wait-clock time `now` (with all older ones)."""
-        late = [s for s, (_, _, arrived) in self.waiting.items() if now - arrived >= self.wait_s]
-        return self._release(max(late)) if late else []
+        late = [s for s, (_, _, arrived) in self.waiting.items() if now - arrived > self.wait_s]
+        if not late:
+            return []
+        self.lost = True
+        return self._release(max(late))

@@ -39,8 +39,11 @@ class RoverDescription:
     sun_elevation_rad: float = spec(60.0, 'sun elevation above the horizon (Table 1 lambda)', edge=DEG,
                                     lo=-90.0, hi=90.0)
     sun_azimuth_rad: float = spec(85.0, 'sun azimuth from +X toward +Y (Table 1 psi)', edge=DEG)
-    sun_rate_hz: float = spec(10.0, 'sun-sensor sample rate (a sample at every stamp that is a multiple '
-                                    'of its period)', 'Hz', lo=0.0, hi=1000.0, lo_open=True)
+    sun_rate_hz: float = spec(10.0, 'sun-sensor sample rate: a sample at each tick whose interval holds a '
+                                    'multiple of its period (deprover_control.ticks.sample_due)', 'Hz',
+                              lo=0.0, hi=1000.0, lo_open=True)
+    temperature_rate_hz: float = spec(1.0, 'thermometer sample rate, the same rule', 'Hz', lo=0.0, hi=1000.0,
+                                      lo_open=True)
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -101,3 +104,8 @@ class RoverDescription:
     def sun_period_ns(self) -> int:
         """Sun-sensor sample period [ns]."""
         return int(round(NS_PER_S / self.sun_rate_hz))
+
+    @property
+    def temperature_period_ns(self) -> int:
+        """Thermometer sample period [ns]."""
+        return int(round(NS_PER_S / self.temperature_rate_hz))

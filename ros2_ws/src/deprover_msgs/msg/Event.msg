@@ -11,9 +11,10 @@ uint8 COMMAND=6                 # a command was received and dispatched
 # codes; the named values each carries are listed after it (SI units)
 uint16 CODE_NONE=0              # free text only
 uint16 CODE_STATE_TRANSITION=1  # from_state, to_state (ControllerState constants)
-uint16 CODE_HOP_GOAL_ACCEPTED=2 # mode, torque_nm [N m], target_speed_mps [m/s]
+uint16 CODE_HOP_GOAL_ACCEPTED=2 # mode, torque_nm [N m], target_speed_mps [m/s], start, start_time_s [s],
+                                #   after_tick_s [s]: the last tick processed when it came (-1: none)
 uint16 CODE_HOP_GOAL_REJECTED=3 # mode, torque_nm [N m], target_speed_mps [m/s]
-uint16 CODE_COMMAND_RECEIVED=4  # opcode, status, arg0, arg1, ... (Command.srv)
+uint16 CODE_COMMAND_RECEIVED=4  # opcode, status, after_tick_s [s], arg0, arg1, ... (Command.srv)
 uint16 CODE_THRESHOLDS_SET=5    # theta_th1_rad, theta_th2_rad [rad]
 uint16 CODE_SAMPLE_REJECTED=6   # rejected_samples (count since start)
 uint16 CODE_LIFTOFF=7           # vx_mps, vz_mps [m/s], time_to_landing_s [s]
@@ -25,6 +26,10 @@ uint16 CODE_ENCODER_INVALID=12  # (none)
 uint16 CODE_COMMAND_REJECTED=13 # (none): an invalid deployment command
 uint16 CODE_LOCKSTEP_MISS=14    # stamp_s [s], missed (count)
 uint16 CODE_SIMULATION_END=15   # sim_time_s [s], missed (count)
+uint16 CODE_LOCKSTEP_TIMEOUT=16 # stamp_s [s], waited_s [s]: a tick's input never came (text: topic, publisher)
+uint16 CODE_HOP_STARTED=17      # queue_position, torque_nm [N m]
+uint16 CODE_HOP_FINISHED=18     # success (1/0), flight_time_s [s], liftoff_speed_mps [m/s]
+uint16 CODE_GOALS_ABORTED=19    # count: queued hop goals dropped (SAFE)
 
 std_msgs/Header header          # stamp = sim time of the event
 uint32 id                       # event id, unique per source [-]
@@ -33,4 +38,5 @@ string source                   # emitting component (node name)
 uint16 code                     # one of the CODE_* above
 string[] value_names            # names of the values, as listed per code
 float64[] values                # the values, same length as value_names [SI]
+string subject                  # what it is about: a topic (LOCKSTEP_TIMEOUT), empty if nothing in particular
 string text                     # human-readable description with values and units

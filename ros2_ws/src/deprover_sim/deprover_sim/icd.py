@@ -36,6 +36,7 @@ TOPICS: tuple[Topic, ...] = (
     Topic('/motor/pwm', 'deprover_msgs/msg/MotorPwm', 'command', DRIVER, (PLANT,)),
     Topic('/events', 'deprover_msgs/msg/Event', 'event', 'every node', ()),
     Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', 'command', 'every node', ()),
+    Topic('/mission/start', 'std_msgs/msg/Empty', 'state', 'orchestrator', (PLANT,)),
 )
 BY_NAME = {t.name: t for t in TOPICS}
 

@@ -24,18 +24,21 @@ import numpy as np
 from deprover_control.motor_control import MotorModel
 from deprover_control.params import DEG, DEGC, check_fields, spec
 from deprover_control.rover import RoverDescription
-from deprover_control.units import celsius, seconds_to_ns
+from deprover_control.units import NS_PER_S, celsius
 from deprover_sim.errors import ParameterError
-from deprover_sim.hop.contact import GroundContact
+from deprover_sim.hop.contact import ContactMode, GroundContact
 from deprover_sim.hop.geometry import RoverGeometry, uniform_rover
 from deprover_sim.hop.motor import DCMotor
 from deprover_sim.hop.dynamics import ContactDynamics
 from deprover_sim.hop.multibody import N_CORNERS, TwoBodyModel
-from deprover_sim.hop.simulation import initial_state
+from deprover_sim.hop.simulation import (REST_SPEED_MPS, REST_SPIN_RADPS, SETTLED_RADPS, initial_state, rigid_flight,
+                                         rigid_state)
 from deprover_sim.thermal.model import ThermalParams, absorbed_heat_w, exposure_from_hinge, step_temperature
 
 CONTACT_SWITCH_M = 1e-6   # a corner closes its switch within 1 um of the ground
 MIN_STEP_S, MAX_FIRST_STEP_S = 1e-6, 1e-3   # first trial step of each tick (the integrator adapts)
+THERMAL_SUBSTEP_S = 1.0            # RK4 sub-step of the thermal model at a fixed attitude (error < 1e-9 K)
+RIGID_THERMAL_SUBSTEP_S = 0.02     # attitude sampling of a rigid ballistic stretch (as a 50 Hz tick)
 
 
 @dataclass(frozen=True)
@@ -166,6 +169,8 @@ class PlantCore:
         self._flew = False
         self.touched = [bool(z < CONTACT_SWITCH_M) for z in self.model.corner_heights(self.y)]
         self._h = 1e-4
+        self.path_counts = {'rest': 0, 'ballistic': 0, 'dae': 0}   # steps taken by each path
+        self._thermal_mark(0.0, self.y)
         sx, _, sz = cfg.thermal.sun_vector
         self.sun_angle_world = math.atan2(sz, sx)         # sun direction projected on X-Z
         self.sun_irradiance = cfg.thermal.solar_flux_w_m2 * math.hypot(sx, sz)
@@ -181,37 +186,104 @@ class PlantCore:
         return m.hinge_torque(self.duty, theta_dot)
 
     # ---------------------------------------------------------------- stepping
-    def step(self, duty: float, enable: bool, dt_s: float) -> Truth:
-        """Advance by dt_s with the PWM held [s]; NaN duty is treated as 0 (and not applied)."""
+    def step(self, duty: float, enable: bool, dt_ns: int) -> Truth:
+        """Advance by dt_ns with the PWM held; NaN duty is treated as 0 (and not applied).
+
+        Three paths, each exact for what it covers: at rest on the ground with no hinge torque
+        the mechanical state is an equilibrium and only the thermal model advances; in free
+        flight with no torque and the hinge still the rover is one rigid body (closed-form
+        ballistic motion up to a touchdown inside the step); otherwise the contact DAE is
+        integrated. The thermal model follows every integrator step (midpoint attitude and
+        exposure), so a long tick and many short ones agree."""
         self.duty = duty if math.isfinite(duty) else 0.0
         self.enable = bool(enable) and math.isfinite(duty)
-        t0 = self.t_s
+        t0, t1 = self.t_s, (self.t_ns + dt_ns) / NS_PER_S
+        no_torque = not self.enable or self.duty == 0.0
         touched = [z < CONTACT_SWITCH_M for z in self.model.corner_heights(self.y)]
+        self._thermal_mark(t0, self.y)
+        if no_torque and self._at_rest():
+            self.path_counts['rest'] += 1
+            self._thermal_to(t1, self.y)
+        else:
+            y, t = self.y, t0
+            if no_torque and self._rigid_in_flight():
+                self.path_counts['ballistic'] += 1
+                t_td, y_td = rigid_flight(self.model, t0, y)
+                if t_td >= t1:
+                    y, t = rigid_state(self.model, y, t1 - t0), t1
+                    self._thermal_rigid(t0, self.y, t1)
+                else:
+                    self._thermal_rigid(t0, self.y, t_td)
+                    y, t = y_td, t_td
+                    self._thermal_mark(t, y)
+            else:
+                self.path_counts['dae'] += 1
+            if t < t1:
+                def on_step(t_step: float, y_step: np.ndarray) -> None:
+                    for i, z in enumerate(self.model.corner_heights(y_step)):
+                        if z < CONTACT_SWITCH_M:
+                            touched[i] = True
+                    self._thermal_to(t_step, y_step)
 
-        def latch_switches(t: float, y: np.ndarray) -> None:
-            for i, z in enumerate(self.model.corner_heights(y)):
-                if z < CONTACT_SWITCH_M:
-                    touched[i] = True
-
-        res = self.dyn.integrate(t0, self.y, t0 + dt_s, h0=self._h, on_step=latch_switches)
+                res = self.dyn.integrate(t, y, t1, h0=self._h, on_step=on_step)
+                y = res.y
+                self._h = max(MIN_STEP_S, min(t1 - t, MAX_FIRST_STEP_S))
+            self.y = y
         self.touched = [bool(v) for v in touched]
-        self._h = max(MIN_STEP_S, min(dt_s, MAX_FIRST_STEP_S))
-        theta_mid = 0.5 * (self.y[5] + res.y[5])
-        self.y = res.y
-        self.t_s = t0 + dt_s
-        self.t_ns += seconds_to_ns(dt_s)
-        # thermal: attitude and exposure from the simulated bodies over the step (midpoint)
-        p = self.cfg.thermal
-        exposure = 1.0 if self.cfg.passive else float(exposure_from_hinge(self.y[5] - self.y[2]))
-        self.temp_k = float(step_temperature(p, self.temp_k, float(absorbed_heat_w(p, theta_mid)), exposure, dt_s)[0])
-        self.truth = self._truth(exposure)
-        touched_any = any(self.touched)
-        if not touched_any:
+        self.t_ns += dt_ns
+        self.t_s = t1
+        self.truth = self._truth(self._exposure(self.y))
+        if not any(self.touched):
             self._flew = True
         elif self._flew:
             self.hops_completed += 1     # a landing (first touchdown after a flight)
             self._flew = False
         return self.truth
+
+    # ---------------------------------------------------------------- fast paths
+    def _at_rest(self) -> bool:
+        """Still on the ground: every touching corner sticks, no motion above the rest limits."""
+        y = self.y
+        _, _, vx, vz = self.model.com(y)
+        if math.hypot(vx, vz) >= REST_SPEED_MPS or abs(y[8]) >= REST_SPIN_RADPS or abs(y[11]) >= REST_SPIN_RADPS:
+            return False
+        heights = self.model.corner_heights(y)
+        touching = [i for i, z in enumerate(heights) if z < 0.0]
+        return bool(touching) and all(self.dyn.modes.mode[i] == ContactMode.STICK for i in touching)
+
+    def _rigid_in_flight(self) -> bool:
+        """No corner near the ground and the hinge still: one rigid body."""
+        _, thd = self.model.hinge(self.y)
+        return abs(thd) < SETTLED_RADPS and min(self.model.corner_heights(self.y)) > CONTACT_SWITCH_M
+
+    # ---------------------------------------------------------------- thermal
+    def _exposure(self, y: np.ndarray) -> float:
+        return 1.0 if self.cfg.passive else float(exposure_from_hinge(y[5] - y[2]))
+
+    def _thermal_mark(self, t: float, y: np.ndarray) -> None:
+        self._th_t, self._th_phi, self._th_hinge = t, float(y[5]), float(y[5] - y[2])
+
+    def _thermal_to(self, t: float, y: np.ndarray) -> None:
+        """Advance the temperature from the last mark to t with the midpoint attitude and
+        exposure of the bodies (sub-steps of at most THERMAL_SUBSTEP_S)."""
+        dt = t - self._th_t
+        if dt <= 0.0:
+            return
+        p = self.cfg.thermal
+        phi_mid = 0.5 * (self._th_phi + float(y[5]))
+        hinge_mid = 0.5 * (self._th_hinge + float(y[5] - y[2]))
+        exposure = 1.0 if self.cfg.passive else float(exposure_from_hinge(hinge_mid))
+        absorbed = float(absorbed_heat_w(p, phi_mid))
+        n = max(1, math.ceil(dt / THERMAL_SUBSTEP_S))
+        for _ in range(n):
+            self.temp_k = float(step_temperature(p, self.temp_k, absorbed, exposure, dt / n)[0])
+        self._thermal_mark(t, y)
+
+    def _thermal_rigid(self, t0: float, y0: np.ndarray, t1: float) -> None:
+        """Temperature over a rigid ballistic stretch: the attitude turns at the constant spin."""
+        n = max(1, math.ceil((t1 - t0) / RIGID_THERMAL_SUBSTEP_S))
+        for k in range(1, n + 1):
+            self._thermal_to(t0 + (t1 - t0) * k / n, rigid_state(self.model, y0, (t1 - t0) * k / n))
 
     def _truth(self, exposure: float) -> Truth:
         y = self.y

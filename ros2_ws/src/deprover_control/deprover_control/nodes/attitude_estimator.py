@@ -1,31 +1,42 @@
 """attitude_estimator node: /imu, /sun_sensor, /contact_switches, /joint_states -> /attitude.
 
 One estimate per control tick, once that tick's imu, contact switches and encoder samples (and,
-at the stamps that are multiples of the sun-sensor period, its sun sample) have all arrived,
-matched by stamp, so the order of arrival does not matter. The filter and phase logic are
+at the ticks that have one, its sun sample: `ticks.sample_due`) have all arrived, matched by
+stamp, so the order of arrival does not matter. A tick incomplete after `lockstep_timeout_s` of
+wall time is a fault: a LOCKSTEP_TIMEOUT event naming the missing topic, then the tick runs
+without it (a missing sample counts as rejected). Events are stamped with the tick. The filter and phase logic are
 `deprover_control.estimator`. Never subscribes to truth.
 Parameters: `EstimatorConfig`, `RoverDescription` and `EstimatorNodeSettings`.
 """
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
 from deprover_control.estimator import AttitudeEstimatorCore, EstimatorConfig
+from deprover_control.events import lockstep_timeout
 from deprover_control.nodes.common import (STATE_QOS, Health, declare, reject_unknown_parameters, run_node,
                                            sensor_qos, to_ns, to_stamp)
 from deprover_control.params import spec
 from deprover_control.rover import RoverDescription
-from deprover_control.ticks import Tick, TickAssembler
+from deprover_control.ticks import Tick, TickAssembler, sample_due
 from deprover_msgs.msg import AttitudeEstimate, ContactSwitches, SunSensor
+
+
+DEADLINE_POLL_S = 0.02             # wall-clock period of the lockstep-timeout check
+CHANNEL_TOPICS = {'imu': '/imu', 'contact': '/contact_switches', 'joint': '/joint_states', 'sun': '/sun_sensor'}
 
 
 @dataclass(frozen=True)
 class EstimatorNodeSettings:
     reliable_sensors: bool = spec(True, 'sensor topics reliable (lockstep: every tick must arrive)')
+    lockstep_timeout_s: float = spec(2.0, "wall time to wait for a tick's inputs before it is a fault", 's',
+                                     lo=0.01, hi=600.0)
 
 
 class AttitudeEstimatorNode(Node):
@@ -36,6 +47,8 @@ class AttitudeEstimatorNode(Node):
         self.core = AttitudeEstimatorCore(declare(self, EstimatorConfig, rover=rover))
         settings = declare(self, EstimatorNodeSettings)
         self.health = Health(self)
+        self.last_ns: int | None = None          # stamp of the last tick processed
+        self.health.stamp_fn = lambda: self.last_ns or 0
         self.pub = self.create_publisher(AttitudeEstimate, '/attitude', STATE_QOS)
         qos = sensor_qos(settings.reliable_sensors)
         self.create_subscription(Imu, '/imu', self.on_imu, qos)
@@ -43,8 +56,11 @@ class AttitudeEstimatorNode(Node):
         self.create_subscription(JointState, '/joint_states', self.on_joint, qos)
         self.create_subscription(SunSensor, '/sun_sensor', self.on_sun, qos)
         sun_period_ns = rover.sun_period_ns
-        self.ticks = TickAssembler(('imu', 'contact', 'joint'),
-                                   extra_required=lambda s: ('sun',) if s % sun_period_ns == 0 else ())
+        self.ticks = TickAssembler(('imu', 'contact', 'joint'), extra_required=lambda s: (
+            ('sun',) if sample_due(self.last_ns, s, sun_period_ns) else ()))
+        self.timeout_s = settings.lockstep_timeout_s
+        self.wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(DEADLINE_POLL_S, self.on_deadline, clock=self.wall)
 
     def on_sun(self, msg: SunSensor) -> None:
         self._add('sun', msg)
@@ -59,10 +75,17 @@ class AttitudeEstimatorNode(Node):
         self._add('joint', msg)
 
     def _add(self, channel: str, msg) -> None:
-        for tick in self.ticks.add(channel, to_ns(msg.header.stamp), msg):
+        for tick in self.ticks.add(channel, to_ns(msg.header.stamp), msg, time.monotonic()):
+            self._process(tick)
+
+    def on_deadline(self) -> None:
+        for tick in self.ticks.expire(time.monotonic(), self.timeout_s):
+            for channel in tick.missing:
+                self.health.event(lockstep_timeout(CHANNEL_TOPICS[channel], tick.stamp_ns, self.timeout_s))
             self._process(tick)
 
     def _process(self, tick: Tick) -> None:
+        self.last_ns = tick.stamp_ns
         imu, contact, joint = (tick.inputs.get(k) for k in ('imu', 'contact', 'joint'))
         gyro = imu.angular_velocity.y if imu is not None else math.nan
         accel = (imu.linear_acceleration.x, imu.linear_acceleration.z) if imu is not None else (math.nan, math.nan)

@@ -123,7 +123,8 @@ class Health:
         """Publish one event (stamped with the node's `stamp_fn`) and log it."""
         self.event_id += 1
         msg = Event(id=self.event_id, severity=int(ev.severity), source=self.node.get_name(), code=int(ev.code),
-                    value_names=[k for k, _ in ev.values], values=[float(v) for _, v in ev.values], text=ev.text)
+                    value_names=[k for k, _ in ev.values], values=[float(v) for _, v in ev.values], text=ev.text,
+                    subject=ev.subject)
         msg.header.stamp = to_stamp(self.stamp_fn())
         self.events.publish(msg)
         if Event.WARNING_LO <= ev.severity <= Event.FATAL:

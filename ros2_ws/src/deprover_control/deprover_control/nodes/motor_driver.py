@@ -1,9 +1,11 @@
 """motor_driver node: /deployment_cmd + /joint_states (encoder) -> /motor/pwm.
 
-Answers every encoder sample with exactly one PWM message carrying the sample's stamp. In
-lockstep it first waits (up to `command_wait_s` of wall time) for the deployment command of
-the same stamp, so the duty of tick n uses command n; then it uses the latest command
-(`motor_control.CommandMatcher`). The control logic is `motor_control.MotorDriverCore`.
+Answers every encoder sample with exactly one PWM message carrying the sample's stamp and the
+control period of its tick's command. It waits for the deployment command of the same stamp,
+so the duty of tick n uses command n (`motor_control.CommandMatcher`); a command not there
+within `command_wait_s` of wall time is a fault: a LOCKSTEP_TIMEOUT event, and the tick is
+answered with duty 0 (never with an older command). The control logic is
+`motor_control.MotorDriverCore`.
 Parameters: `DriverConfig`, `MotorModel` and `DriverNodeSettings`.
 """
 from __future__ import annotations
@@ -16,7 +18,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from deprover_control.enums import EventCode, Severity
-from deprover_control.events import CoreEvent
+from deprover_control.events import CoreEvent, lockstep_timeout
 from deprover_control.motor_control import Command, CommandMatcher, DriverConfig, MotorDriverCore, MotorModel
 from deprover_control.nodes.common import (COMMAND_QOS, Health, declare, reject_unknown_parameters, run_node,
                                            sensor_qos, to_ns, to_stamp)
@@ -29,7 +31,8 @@ FLUSH_PERIOD_S = 0.005             # wall-clock period of the expired-wait check
 @dataclass(frozen=True)
 class DriverNodeSettings:
     reliable_sensors: bool = spec(True, 'sensor topics reliable (lockstep: every tick must arrive)')
-    command_wait_s: float = spec(0.05, "lockstep: wall time to wait for the tick's command", 's', lo=0.0, hi=10.0)
+    command_wait_s: float = spec(6.0, "lockstep: wall time to wait for the tick's command before it is a fault",
+                                 's', lo=0.01, hi=600.0)
 
 
 class MotorDriverNode(Node):
@@ -47,10 +50,12 @@ class MotorDriverNode(Node):
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(FLUSH_PERIOD_S, self.flush_waiting, clock=self.wall)
         self.ticks = 0
+        self.reported_lost = False          # the lost commands were reported (once per outage)
 
     def on_command(self, msg: DeploymentCommand) -> None:
         stamp = to_ns(msg.header.stamp)
-        why = self.core.command(Command(msg.mode, msg.target, msg.max_torque_nm, msg.max_rate_radps, msg.sequence, stamp))
+        why = self.core.command(Command(msg.mode, msg.target, msg.max_torque_nm, msg.max_rate_radps, msg.sequence, stamp,
+                                        msg.control_period_ns))
         if why:
             self.health.event(CoreEvent.of(Severity.WARNING_LO, EventCode.COMMAND_REJECTED,
                                            f'deployment command rejected: {why}'))
@@ -66,14 +71,18 @@ class MotorDriverNode(Node):
     def flush_waiting(self) -> None:
         self._answer(self.matcher.expire(time.monotonic()))
 
-    def _answer(self, samples: list[tuple[int, float, float]]) -> None:
-        for stamp, theta, rate in samples:
+    def _answer(self, samples: list[tuple[int, float, float, bool]]) -> None:
+        for stamp, theta, rate, has_command in samples:
             self.health.stamp_fn = lambda stamp=stamp: stamp
-            out = self.core.step(stamp, theta, rate)
+            if not has_command and not self.reported_lost:
+                self.health.event(lockstep_timeout('/deployment_cmd', stamp, self.matcher.wait_s))
+            self.reported_lost = not has_command
+            out = self.core.step(stamp, theta, rate, command_for_tick=has_command)
             for ev in out.events:
                 self.health.event(ev)
             self.ticks += 1
-            pwm = MotorPwm(duty=out.duty, enable=out.enable, tick=self.ticks)
+            period = self.core.cmd.period_ns if has_command and self.core.cmd is not None else 0
+            pwm = MotorPwm(duty=out.duty, enable=out.enable, tick=self.ticks, control_period_ns=int(period))
             pwm.header.stamp = to_stamp(stamp)
             self.pub.publish(pwm)
             self.health.values = {'duty': f'{out.duty:.5f}', 'watchdog': 'stale' if self.core.stale else 'ok'}

@@ -1,42 +1,54 @@
 """thermal_controller node: the state machine of the paper's Fig. 2 (core: deprover_control.controller).
 
 Inputs: /attitude (estimate), /joint_states (encoder), /temperature. Per control tick (the
-estimate and encoder sample of the same stamp) it publishes one /deployment_cmd stamped with
-that tick. A 10 Hz sim-time timer checks for stale inputs (it keeps commanding SAFE when the
-ticks stop coming). Serves the Hop action (/hop) and the command service (/controller/command).
+estimate and encoder sample of the same stamp, and the temperature sample when one is due) it
+publishes one /deployment_cmd stamped with that tick, carrying the control period to the next
+tick. A tick whose inputs have not all come within `lockstep_timeout_s` of wall time is a
+fault: a LOCKSTEP_TIMEOUT event naming the missing topic, then the tick runs without it (no
+attitude: the lid is held closed; stale for long: SAFE). A 10 Hz sim-time timer checks for
+stale inputs when ticks stop coming in real-time mode. Serves the Hop action (/hop: goals queue
+and start at ticks) and the command service (/controller/command).
 Parameters: `ControllerConfig`, `RoverDescription` and `ControllerNodeSettings`.
 """
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.task import Future
 from sensor_msgs.msg import JointState, Temperature
 
-from deprover_control.controller import ControllerConfig, HopOutcome, Inputs, Output, ThermalControllerCore
-from deprover_control.enums import ControllerStateId, EventCode, MotorMode, Phase, Severity
-from deprover_control.events import CoreEvent
+from deprover_control.controller import (ControllerConfig, HopGoal, HopOutcome, Inputs, Output,
+                                         ThermalControllerCore)
+from deprover_control.enums import ControllerStateId, EventCode, HopStart, MotorMode, Phase, Severity
+from deprover_control.events import CoreEvent, lockstep_timeout
 from deprover_control.nodes.common import (COMMAND_QOS, STATE_QOS, Health, declare, reject_unknown_parameters,
                                            run_node, sensor_qos, to_ns, to_stamp)
 from deprover_control.params import spec
 from deprover_control.rover import RoverDescription
-from deprover_control.ticks import Tick, TickAssembler
-from deprover_control.units import NS_PER_S, kelvin
+from deprover_control.ticks import Tick, TickAssembler, sample_due
+from deprover_control.units import NS_PER_S, kelvin, seconds_to_ns
 from deprover_msgs.action import Hop
 from deprover_msgs.msg import AttitudeEstimate, ControllerState, DeploymentCommand
 from deprover_msgs.srv import Command
 
 CHECK_PERIOD_S = 0.1               # stale-input check on sim time
-STATE_PERIOD_NS = NS_PER_S         # /controller/state at least this often (and on change)
+DEADLINE_POLL_S = 0.02             # wall-clock period of the lockstep-timeout check
+STATE_PERIOD_NS = NS_PER_S         # /controller/state at least this often (and on change), at ticks
 TICKS_STOPPED_NS = 200_000_000     # no tick for this long: the timer commands (SAFE still closes)
+CHANNEL_TOPICS = {'attitude': '/attitude', 'joint': '/joint_states', 'temp': '/temperature'}
+CHANNEL_STALE = {'attitude': 'attitude estimate stale', 'joint': 'encoder stale', 'temp': 'temperature stale'}
 
 
 @dataclass(frozen=True)
 class ControllerNodeSettings:
     reliable_sensors: bool = spec(True, 'sensor topics reliable (lockstep: every tick must arrive)')
+    lockstep_timeout_s: float = spec(4.0, "wall time to wait for a tick's inputs before it is a fault", 's',
+                                     lo=0.01, hi=600.0)
 
 
 class ThermalControllerNode(Node):
@@ -56,22 +68,30 @@ class ThermalControllerNode(Node):
         self.create_subscription(JointState, '/joint_states', self.on_joint, sensor_qos(settings.reliable_sensors))
         self.create_subscription(Temperature, '/temperature', self.on_temperature, sensor_qos(settings.reliable_sensors))
         self.create_service(Command, '/controller/command', self.on_command)
-        self.action = ActionServer(self, Hop, '/hop', execute_callback=self.execute_hop,
-                                   goal_callback=self.on_goal, cancel_callback=lambda gh: CancelResponse.REJECT)
+        self.action = ActionServer(self, Hop, '/hop', execute_callback=self.execute_hop, goal_callback=self.on_goal,
+                                   handle_accepted_callback=self.on_accepted,
+                                   cancel_callback=lambda gh: CancelResponse.REJECT)
         self.create_timer(CHECK_PERIOD_S, self.on_check)
-        self.ticks = TickAssembler(('attitude', 'joint'))
+        self.wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(DEADLINE_POLL_S, self.on_deadline, clock=self.wall)
+        self.timeout_s = settings.lockstep_timeout_s
+        temp_period_ns = rover.temperature_period_ns
+        self.ticks = TickAssembler(('attitude', 'joint'), extra_required=lambda s: (
+            ('temp',) if sample_due(self.last_tick_ns if self.last_tick_ns >= 0 else None, s, temp_period_ns) else ()))
         self.last_tick_ns = -1
         self.sequence = 0
         self.last_cmd: tuple | None = None
         self.last_state_pub: tuple | None = None
-        self.hop_future: Future | None = None
-        self.goal_handle = None
+        self.futures: dict[bytes, Future] = {}        # goal id -> its outcome
+        self.handles: dict[bytes, object] = {}        # goal id -> its goal handle (feedback)
         self.last_estimate: AttitudeEstimate | None = None
         self.last_state_ns = -STATE_PERIOD_NS
+        self.timeouts = 0
+        self._emit(self.core.check(0), 0, publish_command=False)    # the initial state, latched
 
     # ---------------------------------------------------------------- inputs
     def on_temperature(self, msg: Temperature) -> None:
-        self.core.temperature(to_ns(msg.header.stamp), kelvin(msg.temperature))
+        self._add('temp', msg)
 
     def on_attitude(self, msg: AttitudeEstimate) -> None:
         self._add('attitude', msg)
@@ -80,28 +100,43 @@ class ThermalControllerNode(Node):
         self._add('joint', msg)
 
     def _add(self, channel: str, msg) -> None:
-        for tick in self.ticks.add(channel, to_ns(msg.header.stamp), msg):
+        for tick in self.ticks.add(channel, to_ns(msg.header.stamp), msg, time.monotonic()):
+            self._tick(tick)
+
+    def on_deadline(self) -> None:
+        for tick in self.ticks.expire(time.monotonic(), self.timeout_s):
+            self.last_tick_ns = max(self.last_tick_ns, tick.stamp_ns)
+            for channel in tick.missing:
+                self.timeouts += 1
+                self.health.event(lockstep_timeout(CHANNEL_TOPICS[channel], tick.stamp_ns, self.timeout_s))
+                self.core.input_lost(CHANNEL_STALE[channel], CHANNEL_TOPICS[channel])
             self._tick(tick)
 
     def _tick(self, tick: Tick) -> None:
-        est, joint = tick.inputs.get('attitude'), tick.inputs.get('joint')
+        est, joint, temp = tick.inputs.get('attitude'), tick.inputs.get('joint'), tick.inputs.get('temp')
+        if temp is not None:
+            self.core.temperature(to_ns(temp.header.stamp), kelvin(temp.temperature))
         x = Inputs(stamp_ns=tick.stamp_ns)
         if est is not None:
             self.last_estimate = est
-            x.attitude_rad, x.rate_radps, x.phase = est.attitude_rad, est.rate_radps, Phase(est.phase)
+            phase = Phase(est.phase) if est.phase in tuple(Phase) else None     # a bad value is no phase
+            x.attitude_rad, x.rate_radps, x.phase = est.attitude_rad, est.rate_radps, phase
             x.time_to_landing_s, x.time_since_liftoff_s = est.time_to_landing_s, est.time_since_liftoff_s
             x.liftoff_v = (est.liftoff_vx_mps, est.liftoff_vz_mps)
         if joint is not None and joint.position:
             x.hinge_rad = joint.position[0]
+            x.hinge_rate_radps = joint.velocity[0] if joint.velocity else None
         self.last_tick_ns = tick.stamp_ns
         self._emit(self.core.tick(x), tick.stamp_ns)
 
     def on_check(self) -> None:
+        """Stale inputs when ticks have stopped coming (real-time mode): only a fault acts."""
         now = self.get_clock().now().nanoseconds
         out = self.core.check(now)
-        # commands belong to ticks; only when the ticks have stopped (a dead estimator) does the
-        # timer keep commanding, so that SAFE still closes the lid
-        self._emit(out, now, publish_command=now - self.last_tick_ns > TICKS_STOPPED_NS)
+        if out.events:
+            # commands belong to ticks; only when the ticks have stopped does the timer command,
+            # so that SAFE still closes the lid
+            self._emit(out, now, publish_command=now - self.last_tick_ns > TICKS_STOPPED_NS)
 
     # ---------------------------------------------------------------- outputs
     def _emit(self, out: Output, stamp_ns: int, publish_command: bool = True) -> None:
@@ -114,7 +149,8 @@ class ThermalControllerNode(Node):
                 self.sequence += 1
                 self.last_cmd = key
             msg = DeploymentCommand(mode=int(c.mode), target=c.target, max_torque_nm=c.max_torque_nm,
-                                    max_rate_radps=c.max_rate_radps, sequence=self.sequence)
+                                    max_rate_radps=c.max_rate_radps, sequence=self.sequence,
+                                    control_period_ns=int(out.period_ns))
             msg.header.stamp = to_stamp(stamp_ns)
             self.cmd_pub.publish(msg)
         law, cfg = self.core.law, self.core.cfg
@@ -130,33 +166,60 @@ class ThermalControllerNode(Node):
             st.header.stamp = to_stamp(stamp_ns)
             self.state_pub.publish(st)
         self.health.values = {'state': ControllerStateId(out.state).name}
-        if self.goal_handle is not None and self.core.hopping():
+        handle = self.handles.get(self.core.active)
+        if handle is not None and self.core.hopping():
             est = self.last_estimate
-            fb = Hop.Feedback(controller_state=int(out.state),
-                              time_since_liftoff_s=est.time_since_liftoff_s if est else math.nan,
-                              attitude_rad=est.attitude_rad if est else math.nan)
-            self.goal_handle.publish_feedback(fb)
-        if out.hop_done is not None and self.hop_future is not None and not self.hop_future.done():
-            self.hop_future.set_result(out.hop_done)
+            handle.publish_feedback(Hop.Feedback(controller_state=int(out.state),
+                                                 time_since_liftoff_s=est.time_since_liftoff_s if est else math.nan,
+                                                 attitude_rad=est.attitude_rad if est else math.nan))
+        if out.hop_finished is not None and out.hop_done is not None:
+            self._resolve(out.hop_finished, out.hop_done)
+        for key in out.aborted:
+            self._resolve(key, HopOutcome(False, math.nan, math.nan, self.core.landing_x, f'aborted: {out.reason}'))
+
+    def _resolve(self, key: bytes, outcome: HopOutcome) -> None:
+        future = self.futures.pop(key, None)
+        self.handles.pop(key, None)
+        if future is not None and not future.done():
+            future.set_result(outcome)
 
     # ---------------------------------------------------------------- hop action
+    def _after_tick_s(self) -> float:
+        """When a goal or command came: after the tick of this stamp (-1: before the first) [s]."""
+        return self.last_tick_ns / NS_PER_S if self.last_tick_ns >= 0 else -1.0
+
+    def _goal_values(self, goal: Hop.Goal) -> dict:
+        return dict(mode=goal.mode, torque_nm=goal.torque_nm, target_speed_mps=goal.target_speed_mps,
+                    start=goal.start, start_time_s=goal.start_time_s, after_tick_s=self._after_tick_s())
+
     def on_goal(self, goal: Hop.Goal) -> GoalResponse:
-        values = dict(mode=goal.mode, torque_nm=goal.torque_nm, target_speed_mps=goal.target_speed_mps)
-        ok, reason = self.core.request_hop(goal.mode, goal.torque_nm, goal.target_speed_mps)
-        if not ok:
+        torque, reason = self.core.check_hop(goal.mode, goal.torque_nm, goal.target_speed_mps, goal.start,
+                                             goal.start_time_s)
+        if torque is None:
             self.health.event(CoreEvent.of(Severity.WARNING_LO, EventCode.HOP_GOAL_REJECTED,
-                                           f'hop goal rejected: {reason}', **values))
+                                           f'hop goal rejected: {reason}', **self._goal_values(goal)))
             return GoalResponse.REJECT
-        self.health.event(CoreEvent.of(Severity.COMMAND, EventCode.HOP_GOAL_ACCEPTED,
-                                       f'hop goal accepted: mode {goal.mode}, torque {goal.torque_nm:g} N m, '
-                                       f'speed {goal.target_speed_mps:g} m/s', **values))
-        self.hop_future = Future()
         return GoalResponse.ACCEPT
 
+    def on_accepted(self, goal_handle) -> None:
+        """Queue the accepted goal (in the order accepted) and run its execute callback."""
+        goal = goal_handle.request
+        key = bytes(goal_handle.goal_id.uuid)
+        torque, _ = self.core.check_hop(goal.mode, goal.torque_nm, goal.target_speed_mps, goal.start,
+                                        goal.start_time_s)
+        start = HopStart(goal.start)
+        self.health.event(CoreEvent.of(Severity.COMMAND, EventCode.HOP_GOAL_ACCEPTED,
+                                       f'hop goal accepted: mode {goal.mode}, torque {goal.torque_nm:g} N m, '
+                                       f'speed {goal.target_speed_mps:g} m/s, start {start.name}'
+                                       + (f' at {goal.start_time_s:g} s' if start == HopStart.AT_TIME else ''),
+                                       **self._goal_values(goal)))
+        self.futures[key] = Future()
+        self.handles[key] = goal_handle
+        self.core.enqueue_hop(HopGoal(key, torque, start, seconds_to_ns(goal.start_time_s)))
+        goal_handle.execute()
+
     async def execute_hop(self, goal_handle) -> Hop.Result:
-        self.goal_handle = goal_handle
-        outcome: HopOutcome = await self.hop_future
-        self.goal_handle = None
+        outcome: HopOutcome = await self.futures[bytes(goal_handle.goal_id.uuid)]
         result = Hop.Result(success=outcome.success, flight_time_s=outcome.flight_time_s,
                             liftoff_speed_mps=outcome.liftoff_speed_mps, landing_x_m=outcome.landing_x_m,
                             landing_z_m=0.0, reason=outcome.reason)
@@ -171,7 +234,8 @@ class ThermalControllerNode(Node):
         args = list(request.args)
         status, message = self.core.service(request.opcode, args)
         response.status, response.message = int(status), message
-        values = {'opcode': request.opcode, 'status': int(status), **{f'arg{i}': a for i, a in enumerate(args)}}
+        values = {'opcode': request.opcode, 'status': int(status), 'after_tick_s': self._after_tick_s(),
+                  **{f'arg{i}': a for i, a in enumerate(args)}}
         self.health.event(CoreEvent.of(Severity.COMMAND, EventCode.COMMAND_RECEIVED,
                                        f'command {request.opcode} {args}: status {int(status)}, {message}', **values))
         now = self.get_clock().now().nanoseconds

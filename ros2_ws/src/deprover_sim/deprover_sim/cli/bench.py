@@ -60,20 +60,30 @@ def bench_thermal(repeat: int) -> dict:
 
 
 def bench_graph(repeat: int) -> dict:
-    from deprover_sim.cli.bench_graph import graph_rtf_inprocess, graph_rtf_multiprocess, ring_roundtrips_per_s
-    ring = ring_roundtrips_per_s()
-    inproc = graph_rtf_inprocess()
-    multi = graph_rtf_multiprocess()
-    return {'ring_roundtrips_per_s': ring, 'graph_rtf_inprocess': inproc, 'graph_rtf_multiprocess': multi,
+    from deprover_sim.cli.bench_graph import (graph_ticks_per_s, ring_roundtrips_per_s,
+                                              ring_roundtrips_per_s_multiprocess)
+    ring = ring_roundtrips_per_s(executor='events')
+    ring_single = ring_roundtrips_per_s(executor='single')
+    ring_multi = ring_roundtrips_per_s_multiprocess()
+    multi = graph_ticks_per_s(composed=False)
+    composed = graph_ticks_per_s(composed=True)
+    return {'ring_roundtrips_per_s': ring, 'ring_roundtrips_per_s_single_threaded': ring_single,
+            'ring_roundtrips_per_s_multiprocess': ring_multi,
+            'graph_ticks_per_s_multiprocess': multi, 'graph_ticks_per_s_composed': composed,
             'graph_control_rate_hz': 50.0,
-            'graph_ticks_per_s_multiprocess': multi * 50.0,
-            'graph_tick_vs_ring_roundtrip_ratio': ring / (multi * 50.0) if multi > 0 else None}
+            'graph_rtf_multiprocess': multi / 50.0, 'graph_rtf_composed': composed / 50.0,
+            'graph_rtf_inprocess': composed / 50.0,          # the composed graph is the in-process one
+            'graph_multiprocess_vs_ring_ceiling': multi / (ring_multi / 5.0) if ring_multi else None,
+            'graph_composed_vs_ring_ceiling': composed / (ring / 5.0) if ring else None}
 
 
 def bench_mission(repeat: int) -> dict:
-    from deprover_sim.cli.bench_graph import mission_rtf, recorder_msgs_per_s
+    from deprover_sim.cli.bench_graph import mission_3h, mission_rtf, recorder_msgs_per_s, rerun_identical
     out = recorder_msgs_per_s()
     out.update(mission_rtf())
+    out.update(mission_3h(composed=False))
+    out.update(mission_3h(composed=True))
+    out['rerun_identical'] = rerun_identical()
     return out
 
 
@@ -93,10 +103,18 @@ LABELS = {
     'thermal_history_passive_wall_s': '  passive [s]',
     'thermal_history_deployment_wall_s': '  deployment [s]',
     'thermal_map_wall_s': 'thermal-map, 99 designs x 2 models, 3 h [s]',
-    'ring_roundtrips_per_s': 'bare 4-node ring, one process [round trips/s]',
-    'graph_rtf_inprocess': '4-node lockstep graph at 50 Hz, one process [x real time]',
-    'graph_rtf_multiprocess': '4-node lockstep graph at 50 Hz, 4 processes [x real time]',
-    'graph_tick_vs_ring_roundtrip_ratio': '  ring round trips per graph tick (ratio)',
+    'ring_roundtrips_per_s': 'bare 4-node ring, one process, EventsExecutor [round trips/s]',
+    'ring_roundtrips_per_s_single_threaded': '  the same, SingleThreadedExecutor [round trips/s]',
+    'ring_roundtrips_per_s_multiprocess': 'bare 4-node ring, 4 processes, EventsExecutor [round trips/s]',
+    'graph_ticks_per_s_multiprocess': 'lockstep graph at 50 Hz, one process per node [ticks/s]',
+    'graph_ticks_per_s_composed': 'lockstep graph at 50 Hz, composed (one process) [ticks/s]',
+    'graph_multiprocess_vs_ring_ceiling': '  vs the 4-process ring ceiling at 5 hops a tick (ratio)',
+    'graph_composed_vs_ring_ceiling': '  vs the 1-process ring ceiling at 5 hops a tick (ratio)',
+    'mission_3h_wall_s': '3-hour mission, 7 hops, recorded, one process per node [s]',
+    'mission_3h_rtf': '  its real-time factor [x real time]',
+    'mission_3h_wall_s_composed': '3-hour mission, composed [s]',
+    'mission_3h_rtf_composed': '  its real-time factor [x real time]',
+    'rerun_identical': 'two runs of a scenario record identical streams',
     'recorder_msgs_per_s': 'bag recorder, none lost [messages/s]',
     'mission_rtf': 'default mission through the orchestrator [x real time]',
     'mission_wall_s': '  its wall time, start-up and analysis included [s]',

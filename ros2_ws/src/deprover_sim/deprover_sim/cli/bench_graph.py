@@ -1,6 +1,7 @@
 """Real-time factor of the four-node lockstep graph, and the bare 4-node ring round trip."""
 from __future__ import annotations
 
+import math
 import os
 import signal
 import time
@@ -16,12 +17,16 @@ from deprover_sim.system.graph import make_node, start_process
 
 
 class _World:
-    def __init__(self) -> None:
+    def __init__(self, executor: str = 'single') -> None:
         os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
         self.lease = DomainLease()
         self.context = Context()
         rclpy.init(args=[], context=self.context, domain_id=self.lease.domain_id)
-        self.executor = SingleThreadedExecutor(context=self.context)
+        if executor == 'events':
+            from rclpy.experimental import EventsExecutor
+            self.executor = EventsExecutor(context=self.context)
+        else:
+            self.executor = SingleThreadedExecutor(context=self.context)
         self.nodes: list[Node] = []
 
     def add(self, node: Node) -> Node:
@@ -42,11 +47,12 @@ class _World:
         self.lease.release()
 
 
-def ring_roundtrips_per_s(seconds: float = 3.0) -> float:
-    """Four nodes in one process pass a counter around a ring; full round trips per second."""
+def ring_roundtrips_per_s(seconds: float = 3.0, executor: str = 'events') -> float:
+    """Four nodes in one process pass a counter around a ring (std_msgs/Header, reliable, one
+    message in flight) on one executor; full round trips per second."""
     from std_msgs.msg import UInt64
     from deprover_control.nodes.common import COMMAND_QOS
-    w = _World()
+    w = _World(executor)
     try:
         pubs, count = [], [0]
         nodes = [w.add(Node(f'ring_{i}', context=w.context)) for i in range(4)]
@@ -68,63 +74,116 @@ def ring_roundtrips_per_s(seconds: float = 3.0) -> float:
         w.close()
 
 
-def _hop_client(w: _World):
-    from rclpy.action import ActionClient
-    from rosgraph_msgs.msg import Clock
-    from deprover_control.nodes.common import to_ns
-    from deprover_msgs.action import Hop
-    node = w.add(Node('bench_client', context=w.context))
-    clock = [0]
-    node.create_subscription(Clock, '/clock', lambda m: clock.__setitem__(0, to_ns(m.clock)), 10)
-    client = ActionClient(node, Hop, '/hop')
-    return node, client, clock
-
-
-def _measure(w: _World, client, clock, seconds: float) -> float:
-    from deprover_control.enums import HopMode
-    from deprover_msgs.action import Hop
-    w.spin_for(30.0, until=client.server_is_ready)
-    w.spin_for(30.0, until=lambda: clock[0] > 0)
-    client.send_goal_async(Hop.Goal(mode=int(HopMode.TORQUE), torque_nm=1e-3))
-    w.spin_for(1.0)
-    s0, t0 = clock[0], time.monotonic()
-    w.spin_for(seconds)
-    return (clock[0] - s0) * 1e-9 / (time.monotonic() - t0)
-
-
-def graph_rtf_inprocess(seconds: float = 5.0) -> float:
-    """Sim seconds per wall second, all four nodes in this process, lockstep, 50 Hz, hopping."""
-    w = _World()
+def _relay_main(index: int, domain_id: int) -> None:
+    """One ring member in its own process (python -m deprover_sim.cli.bench_graph INDEX DOMAIN)."""
+    from std_msgs.msg import UInt64
+    from deprover_control.nodes.common import COMMAND_QOS, make_executor, spin_forever
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    rclpy.init(args=[], domain_id=domain_id)
+    node = Node(f'ring_{index}')
+    pub = node.create_publisher(UInt64, f'/ring/n{(index + 1) % 4}', COMMAND_QOS)
+    node.create_subscription(UInt64, f'/ring/n{index}', lambda m: pub.publish(UInt64(data=m.data + 1)), COMMAND_QOS)
+    ex = make_executor()
+    ex.add_node(node)
     try:
-        for name in ('attitude_estimator', 'thermal_controller', 'motor_driver', 'plant'):
-            w.add(make_node(w.context, name, **({'start_delay_s': 0.5} if name == 'plant' else {})))
-        _, client, clock = _hop_client(w)
-        return _measure(w, client, clock, seconds)
+        spin_forever(ex)
+    except KeyboardInterrupt:
+        pass
+
+
+def ring_roundtrips_per_s_multiprocess(seconds: float = 3.0) -> float:
+    """The same ring, each member in its own process (member 0 here, counting)."""
+    import subprocess
+    import sys
+    from std_msgs.msg import UInt64
+    from deprover_control.nodes.common import COMMAND_QOS
+    w = _World('events')
+    procs = [subprocess.Popen([sys.executable, '-m', 'deprover_sim.cli.bench_graph', str(i), str(w.lease.domain_id)],
+                              start_new_session=True) for i in (1, 2, 3)]
+    try:
+        count = [0]
+        node = w.add(Node('ring_0', context=w.context))
+        pub = node.create_publisher(UInt64, '/ring/n1', COMMAND_QOS)
+
+        def relay(msg):
+            count[0] += 1
+            pub.publish(UInt64(data=msg.data + 1))
+        sub = node.create_subscription(UInt64, '/ring/n0', relay, COMMAND_QOS)
+        w.spin_for(20.0, until=lambda: pub.get_subscription_count() >= 1 and sub.get_publisher_count() >= 1)
+        w.spin_for(1.0)
+        pub.publish(UInt64(data=0))
+        w.spin_for(1.0)
+        c0, t0 = count[0], time.monotonic()
+        w.spin_for(seconds)
+        return (count[0] - c0) / (time.monotonic() - t0)
     finally:
+        _stop(procs)
         w.close()
 
 
-def graph_rtf_multiprocess(seconds: float = 6.0) -> float:
-    """The same with each node in its own process (started with ros2 run)."""
-    w = _World()
-    procs = []
-    try:
-        for name in GRAPH_NODES:
-            procs.append(start_process(name, w.lease.domain_id, {'start_delay_s': 2.0} if name == 'plant' else None))
-        _, client, clock = _hop_client(w)
-        return _measure(w, client, clock, seconds)
-    finally:
-        for p in procs:
-            try:
-                os.killpg(p.pid, signal.SIGINT)
-            except ProcessLookupError:
-                pass
-        for p in procs:
-            try:
-                p.wait(timeout=10)
-            except Exception:
-                os.killpg(p.pid, signal.SIGKILL)
-        w.close()
+def _stop(procs) -> None:
+    for p in procs:
+        try:
+            os.killpg(p.pid, signal.SIGINT)
+        except ProcessLookupError:
+            pass
+    for p in procs:
+        try:
+            p.wait(timeout=10)
+        except Exception:
+            os.killpg(p.pid, signal.SIGKILL)
+
+
+def _mission(doc: dict, composed: bool = False) -> dict:
+    """Run one mission quietly in a temporary folder; its summary plus the wall time."""
+    import tempfile
+    from pathlib import Path
+
+    import yaml
+
+    from deprover_sim.mission.orchestrator import Mission, load_mission
+    tmp = Path(tempfile.mkdtemp(prefix='deprover-bench-'))
+    cfg_path = tmp / 'mission.yaml'
+    cfg_path.write_text(yaml.safe_dump(doc))
+    cfg = load_mission(cfg_path)
+    cfg.composed = composed
+    t0 = time.monotonic()
+    code, summary = Mission(cfg, tmp / 'out', printer=lambda s: None).run()
+    return {'exit_code': code, 'wall_s': time.monotonic() - t0, 'summary': summary or {}, 'out': tmp / 'out'}
+
+
+def graph_ticks_per_s(composed: bool, sim_s: float = 20.0) -> float:
+    """Control ticks per wall second in the 50 Hz active phase (every tick at 50 Hz: push,
+    lift-off, flight with the lid moving), the recorder on; from the tick stamps and the
+    mission's wall time less its start-up."""
+    doc = {'mission': {'name': 'bench-ticks', 'hops': 1, 'duration_s': sim_s, 'hop_timeout_s': 600.0,
+                       'node_overrides': {'thermal_controller': {'multirate': False}}}}
+    run = _mission(doc, composed)
+    s = run['summary']
+    ticks = s.get('message_counts', {}).get('/imu', 0)
+    return ticks / s['tick_wall_s'] if s.get('tick_wall_s') else math.nan
+
+
+THREE_HOURS = {'mission': {'name': 'bench-3h', 'duration_s': 10800.0, 'hop_timeout_s': 3000.0,
+                           'schedule': [{'at_s': 600.0 + 1500.0 * k} for k in range(7)]}}
+
+
+def mission_3h(composed: bool = False) -> dict:
+    """A 3-hour lockstep mission with 7 scheduled hops, recorded: wall time and real-time factor."""
+    run = _mission(THREE_HOURS, composed)
+    s = run['summary']
+    suffix = '_composed' if composed else ''
+    return {f'mission_3h_wall_s{suffix}': run['wall_s'], f'mission_3h_rtf{suffix}': s.get('real_time_factor'),
+            f'mission_3h_hops{suffix}': s.get('hops_completed'), f'mission_3h_exit_code{suffix}': run['exit_code'],
+            f'mission_3h_ticks{suffix}': s.get('message_counts', {}).get('/imu')}
+
+
+def rerun_identical() -> bool:
+    """Two runs of a short scheduled scenario record identical streams (recording.compare)."""
+    from deprover_sim.recording.compare import compare
+    doc = {'mission': {'name': 'bench-rerun', 'duration_s': 120.0, 'schedule': [{'when': 'settled'}]}}
+    a, b = _mission(doc), _mission(doc)
+    return bool(a['exit_code'] == 0 and b['exit_code'] == 0 and compare(a['out'] / 'bag', b['out'] / 'bag').identical)
 
 
 def recorder_msgs_per_s(n: int = 20000, batch: int = 30) -> dict:
@@ -181,3 +240,8 @@ def mission_rtf() -> dict:
     code, summary = Mission(load_mission(None), tmp / 'out', printer=lambda s: None).run()
     return {'mission_rtf': (summary or {}).get('real_time_factor'), 'mission_wall_s': time.monotonic() - t0,
             'mission_exit_code': code, 'mission_sim_s': (summary or {}).get('sim_time_s')}
+
+
+if __name__ == '__main__':
+    import sys
+    _relay_main(int(sys.argv[1]), int(sys.argv[2]))

@@ -314,14 +314,10 @@ class HopSimulation:
         return out
 
 
-def rigid_flight(model: TwoBodyModel, t0: float, y: np.ndarray) -> tuple[float, np.ndarray]:
-    """Closed-form flight of the rover as one rigid body until a corner touches z = 0.
-
-    Centre of mass: X(t) = X0 + V0 t + g t^2 / 2; spin Omega = L_com / I_com (conserved).
-    Returns the touchdown time and the DAE state there.
-    """
+def _rigid_motion(model: TwoBodyModel, y: np.ndarray):
+    """The rover as one rigid body: (centre of mass x, z, vx, vz, offsets of A and B from it,
+    spin omega = L_com / I_com)."""
     m_a, m_b = model.ma, model.mb
-    m = m_a + m_b
     xc, zc, vxc, vzc = model.com(y)
     ra = np.array([y[0] - xc, y[1] - zc])
     rb = np.array([y[3] - xc, y[4] - zc])
@@ -330,7 +326,37 @@ def rigid_flight(model: TwoBodyModel, t0: float, y: np.ndarray) -> tuple[float, 
     l_com = (model.ja * y[8] + model.jb * y[11] + m_a * (ra[0] * va[1] - ra[1] * va[0])
              + m_b * (rb[0] * vb[1] - rb[1] * vb[0]))
     inertia = model.ja + model.jb + m_a * ra @ ra + m_b * rb @ rb
-    omega = l_com / inertia
+    return xc, zc, vxc, vzc, ra, rb, l_com / inertia
+
+
+def rigid_state(model: TwoBodyModel, y: np.ndarray, dt: float) -> np.ndarray:
+    """The DAE state dt later of a rover moving as one rigid body in uniform gravity (no
+    contact): parabolic centre of mass, constant spin, hinge frozen, contact springs relaxed."""
+    xc, zc, vxc, vzc, ra, rb, omega = _rigid_motion(model, y)
+    g = model.g
+    ca, sa = math.cos(omega * dt), math.sin(omega * dt)
+    xcn, zcn = xc + vxc * dt, zc + vzc * dt - 0.5 * g * dt * dt
+    vxn, vzn = vxc, vzc - g * dt
+    out = y.copy()
+    for k, r0 in ((0, ra), (1, rb)):
+        r = np.array([ca * r0[0] - sa * r0[1], sa * r0[0] + ca * r0[1]])
+        out[3 * k] = xcn + r[0]
+        out[3 * k + 1] = zcn + r[1]
+        out[3 * k + 2] = y[3 * k + 2] + omega * dt
+        out[6 + 3 * k] = vxn - omega * r[1]
+        out[6 + 3 * k + 1] = vzn + omega * r[0]
+        out[6 + 3 * k + 2] = omega
+    out[12:20] = 0.0
+    return out
+
+
+def rigid_flight(model: TwoBodyModel, t0: float, y: np.ndarray) -> tuple[float, np.ndarray]:
+    """Closed-form flight of the rover as one rigid body until a corner touches z = 0.
+
+    Centre of mass: X(t) = X0 + V0 t + g t^2 / 2; spin Omega = L_com / I_com (conserved).
+    Returns the touchdown time and the DAE state there.
+    """
+    xc, zc, vxc, vzc, ra, rb, omega = _rigid_motion(model, y)
     g = model.g
     # corner offsets from the COM at t0, per body
     offsets = []
@@ -359,22 +385,7 @@ def rigid_flight(model: TwoBodyModel, t0: float, y: np.ndarray) -> tuple[float, 
     lo = float(ts[max(k - 1, 0)])
     hi = float(ts[k])
     dt = brentq(zmin, lo, hi, xtol=1e-12) if zmin(lo) > 0 else lo
-    # reconstruct the state at touchdown
-    ca, sa = math.cos(omega * dt), math.sin(omega * dt)
-    xcn, zcn = xc + vxc * dt, zc + vzc * dt - 0.5 * g * dt * dt
-    vxn, vzn = vxc, vzc - g * dt
-    out = y.copy()
-    for k, r0 in ((0, ra), (1, rb)):
-        r = np.array([ca * r0[0] - sa * r0[1], sa * r0[0] + ca * r0[1]])
-        out[3 * k] = xcn + r[0]
-        out[3 * k + 1] = zcn + r[1]
-        out[3 * k + 2] = y[3 * k + 2] + omega * dt
-        out[6 + 3 * k] = vxn - omega * r[1]
-        out[6 + 3 * k + 1] = vzn + omega * r[0]
-        out[6 + 3 * k + 2] = omega
-    # the hinge stays where it was (rigid); contact springs relaxed (every corner was free)
-    out[12:20] = 0.0
-    return t0 + dt, out
+    return t0 + dt, rigid_state(model, y, dt)
 
 
 def hinge_inertia_in_flight(geometry: RoverGeometry, theta_rad: float = math.pi,

@@ -6,17 +6,18 @@ import os
 import time
 
 import rclpy
+from std_msgs.msg import Empty
 from rclpy.action import ActionClient
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
 from deprover_sim import icd
-from deprover_control.enums import ControllerStateId, HopMode, Opcode
-from deprover_control.nodes.common import COMMAND_QOS, STATE_QOS, to_ns
+from deprover_control.enums import ControllerStateId, EventCode, Opcode
+from deprover_control.nodes.common import COMMAND_QOS, EVENT_QOS, STATE_QOS, to_ns
 from deprover_control.units import NS_PER_S, celsius
 from deprover_msgs.action import Hop
-from deprover_msgs.msg import ControllerState, RoverState
+from deprover_msgs.msg import ControllerState, Event, RoverState
 from deprover_msgs.srv import Command
 
 RECORDER = 1      # the bag recorder's subscription on every topic
@@ -40,14 +41,21 @@ class LiveLink:
         self.node.create_subscription(ControllerState, '/controller/state', self._on_state, STATE_QOS)
         self.node.create_subscription(RoverState, '/truth/rover_state', self._on_truth, STATE_QOS)
         self.node.create_subscription(Clock, '/clock', self._on_clock, 10)
+        self.node.create_subscription(Event, '/events', self._on_event, EVENT_QOS)
+        self.start_pub = self.node.create_publisher(Empty, '/mission/start', STATE_QOS)
+        self.faults: list = []                     # LOCKSTEP_TIMEOUT events, in arrival order
         self.hop = ActionClient(self.node, Hop, '/hop')
         self.cmd = self.node.create_client(Command, '/controller/command')
-        self._result_future = None
+        self._results: list = []                   # per queued goal: its result future
 
     def _on_diag(self, msg) -> None:
         now = time.monotonic()
         for st in msg.status:
             self.beats[st.name] = now
+
+    def _on_event(self, msg) -> None:
+        if msg.code == EventCode.LOCKSTEP_TIMEOUT:
+            self.faults.append(msg)
 
     def _on_state(self, msg) -> None:
         self._state = msg
@@ -81,7 +89,9 @@ class LiveLink:
 
     # ------------------------------------------------------------ status
     def state(self) -> ControllerStateId | None:
-        return None if self._state is None else ControllerStateId(self._state.state)
+        if self._state is None or self._state.state not in tuple(ControllerStateId):
+            return None
+        return ControllerStateId(self._state.state)
 
     def state_name(self) -> str:
         state = self.state()
@@ -97,24 +107,44 @@ class LiveLink:
         return self._clock_ns / NS_PER_S
 
     # ------------------------------------------------------------ commands
-    def send_hop(self, torque_nm: float) -> tuple[bool, str]:
-        future = self.hop.send_goal_async(Hop.Goal(mode=int(HopMode.TORQUE), torque_nm=float(torque_nm)))
-        deadline = time.monotonic() + 10.0
-        while not future.done() and time.monotonic() < deadline:
-            self.spin(0.02)
-        if not future.done():
-            return False, 'no goal response within 10 s'
-        handle = future.result()
-        if not handle.accepted:
-            return False, 'rejected by the controller (see /events)'
-        self._result_future = handle.get_result_async()
+    def queue_hops(self, goals: list, mission_name: str) -> tuple[bool, str]:
+        """Send every scheduled goal (Hop.Goal) before the first tick, with goal ids derived from
+        the mission name and the goal's index (so a rerun records the same bytes); True once the
+        controller has accepted them all."""
+        import hashlib
+        import uuid
+
+        from unique_identifier_msgs.msg import UUID
+        futures = []
+        for k, goal in enumerate(goals):
+            key = uuid.UUID(bytes=hashlib.sha256(f'{mission_name}/hop/{k}'.encode()).digest()[:16])
+            futures.append(self.hop.send_goal_async(goal, goal_uuid=UUID(uuid=list(key.bytes))))
+            deadline = time.monotonic() + 10.0
+            while not futures[-1].done() and time.monotonic() < deadline:   # accepted in order
+                self.spin(0.02)
+            if not futures[-1].done():
+                return False, f'hop {k + 1}: no goal response within 10 s'
+            handle = futures[-1].result()
+            if not handle.accepted:
+                return False, f'hop {k + 1}: rejected by the controller (see /events)'
+            self._results.append(handle.get_result_async())
         return True, 'accepted'
 
-    def hop_done(self) -> bool:
-        return self._result_future is not None and self._result_future.done()
+    def start(self) -> None:
+        """Tell the plant to tick (the goals are queued)."""
+        self.start_pub.publish(Empty())
 
-    def hop_result(self):
-        return self._result_future.result().result
+    def hops_done(self) -> int:
+        """How many of the queued goals have a result, counted from the first."""
+        n = 0
+        for f in self._results:
+            if not f.done():
+                break
+            n += 1
+        return n
+
+    def hop_result(self, k: int):
+        return self._results[k].result().result
 
     def command_safe(self) -> None:
         if not self.cmd.service_is_ready():

@@ -25,15 +25,16 @@ from pathlib import Path
 
 import yaml
 
-from deprover_control.enums import ControllerStateId
+from deprover_control.enums import HopStart
 from deprover_sim.errors import UsageError
 from deprover_sim.system.graph import NODES, SHARED, parameter_names, start_process, with_shared, yaml_params
 
 NODE_NAMES = ('plant', 'attitude_estimator', 'thermal_controller', 'motor_driver', 'bag_recorder')
+END_QUIET_S = 1.0       # wall time after the last tick before the nodes are stopped
 MISSION_KEYS = {
     'name': str, 'hops': int, 'target_distance_m': float, 'hop_torque_nm': float, 'duration_s': float,
     'realtime': bool, 'heartbeat_timeout_s': float, 'startup_timeout_s': float, 'hop_timeout_s': float,
-    'node_overrides': dict, 'rover': dict, 'motor': dict, 'composed': bool,
+    'node_overrides': dict, 'rover': dict, 'motor': dict, 'composed': bool, 'schedule': list,
 }
 
 
@@ -46,6 +47,8 @@ class MissionConfig:
     duration_s: float = 400.0
     realtime: bool = False
     composed: bool = False                         # every node in one process (deprover_sim composed)
+    schedule: list = field(default_factory=list)   # hop goals: {at_s: S} or {when: settled}, each with an
+    #                                                optional torque_nm; empty: `hops` goals, each when settled
     heartbeat_timeout_s: float = 5.0
     startup_timeout_s: float = 60.0
     hop_timeout_s: float = 600.0
@@ -116,7 +119,26 @@ def _validate(cfg: MissionConfig, path) -> None:
             if key not in _shared_names(kind):
                 raise UsageError(f'mission file {path}: {kind}.{key} is not a {kind} parameter '
                                  f'({", ".join(sorted(_shared_names(kind)))})')
+    for k, item in enumerate(cfg.schedule):
+        _check_schedule_item(k, item, path)
     _check_nodes_configurable(cfg, path)
+
+
+def _check_schedule_item(k: int, item, path) -> None:
+    where = f'mission file {path}: schedule[{k}]'
+    if not isinstance(item, dict) or not set(item) <= {'at_s', 'when', 'torque_nm'} or \
+            (('at_s' in item) == ('when' in item)):
+        raise UsageError(f'{where} = {item!r} must be a mapping with at_s: <sim time s> or when: settled, '
+                         f'and optionally torque_nm')
+    if 'when' in item and item['when'] != 'settled':
+        raise UsageError(f'{where}.when = {item["when"]!r} is not one of: settled')
+    for key, lo, hi, rng in (('at_s', 0.0, 1e6, '[0, 1e6] s'), ('torque_nm', 0.0, 0.1, '(0, 0.1] N m')):
+        if key in item:
+            v = item[key]
+            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+            ok = ok and (lo <= v <= hi if key == 'at_s' else lo < v <= hi)
+            if not ok:
+                raise UsageError(f'{where}.{key} = {v!r} is outside the allowed range {rng}')
 
 
 def _shared_names(kind: str) -> set[str]:
@@ -128,7 +150,7 @@ def _shared_names(kind: str) -> set[str]:
 def _check_nodes_configurable(cfg: 'MissionConfig', path) -> None:
     """Each node's parameters build a valid configuration (UsageError names the first bad one)."""
     from deprover_control.params import ConfigError, from_values
-    from deprover_sim.system.graph import config_classes, yaml_params
+    from deprover_sim.system.graph import config_classes
     for name in NODE_NAMES:
         values = {**yaml_params(name), **with_shared(name, cfg.node_overrides.get(name), cfg.shared())}
         try:
@@ -143,21 +165,18 @@ def _check_nodes_configurable(cfg: 'MissionConfig', path) -> None:
 def controller_thresholds_deg(cfg: 'MissionConfig') -> dict[str, float]:
     """theta_th1_deg / theta_th2_deg of the plant's thermal model (its L_E, Q_R, surface, sun) at
     the controller's temperature limit: the thresholds are derived, not typed in."""
-    import math as _math
-
     from deprover_control.controller import ControllerConfig
     from deprover_control.motor_control import MotorModel
     from deprover_control.params import from_values
     from deprover_control.rover import RoverDescription
     from deprover_sim.plant_core import PlantParams
-    from deprover_sim.system.graph import yaml_params
     from deprover_sim.thermal.model import thresholds
     plant = {**yaml_params('plant'), **with_shared('plant', cfg.node_overrides.get('plant'), cfg.shared())}
     ctl = {**yaml_params('thermal_controller'), **cfg.node_overrides.get('thermal_controller', {})}
     thermal = from_values(PlantParams, plant).plant_config(from_values(RoverDescription, plant),
                                                            from_values(MotorModel, plant)).thermal
     th1, th2 = thresholds(thermal, from_values(ControllerConfig, ctl).temp_max_k)
-    return {'theta_th1_deg': _math.degrees(float(th1)), 'theta_th2_deg': _math.degrees(float(th2))}
+    return {'theta_th1_deg': math.degrees(float(th1)), 'theta_th2_deg': math.degrees(float(th2))}
 
 
 class Stop(Exception):
@@ -178,6 +197,8 @@ class Mission:
         self.logs: dict[str, object] = {}
         self.interrupted = False
         self.failed_node: str | None = None
+        self.ticking_since = math.nan      # wall clock at /mission/start
+        self.tick_wall_s: float | None = None   # wall time from the first tick to the sim-time limit
 
     # ---------------------------------------------------------------- processes
     def node_parameters(self) -> dict[str, dict]:
@@ -192,6 +213,7 @@ class Mission:
                 # bag holds every tick from the first (the delay covers the recorder's
                 # subscriptions to the onboard nodes' topics)
                 over.setdefault('wait_for_peers', True)
+                over.setdefault('wait_for_start', True)
                 over.setdefault('extra_subscribers', 1)
                 over.setdefault('start_delay_s', 1.5)
                 over.setdefault('clock_mode', 'realtime' if self.cfg.realtime else 'lockstep')
@@ -263,7 +285,10 @@ class Mission:
         wall0 = time.monotonic()
         link = None
         try:
-            self._start(lease.domain_id)
+            try:
+                self._start(lease.domain_id)
+            except (FileNotFoundError, PermissionError) as err:
+                raise Stop(1, f'cannot start the nodes: {err}') from None
             link = LiveLink(lease.domain_id)
             self._wait_alive(link)
             self._scenario(link)
@@ -286,10 +311,18 @@ class Mission:
         summary = None
         if (self.bag / 'metadata.yaml').exists():
             from deprover_sim.mission.analysis import analyze, format_summary, plot
-            summary = analyze(self.bag)
+            from deprover_sim.recording.bag import BagError
+            try:
+                summary = analyze(self.bag)
+            except BagError as err:
+                self.say(f'[mission] no summary: {err}')
+                return code or 1, None
             summary.update({'mission': self.cfg.name, 'exit_code': code, 'end_reason': why,
                             'failed_node': self.failed_node, 'wall_time_s': wall,
-                            'real_time_factor': sim_s / wall if wall > 0 else None, 'bag': str(self.bag)})
+                            'real_time_factor': sim_s / wall if wall > 0 else None, 'bag': str(self.bag),
+                            'tick_wall_s': self.tick_wall_s, 'composed': self.cfg.composed,
+                            'ticks_per_s': (summary.get('message_counts', {}).get('/imu', 0) / self.tick_wall_s
+                                            if self.tick_wall_s else None)})
             summary['plots'] = plot(self.bag, self.out / 'plots')
             (self.out / 'summary.json').write_text(json.dumps(summary, indent=2, default=float))
             self.say(format_summary(summary))
@@ -331,43 +364,85 @@ class Mission:
                 self.failed_node = missing[0]
                 raise Stop(1, f'startup: not alive after {self.cfg.startup_timeout_s} s: {", ".join(missing)}')
 
+    def goals(self) -> list:
+        """The scheduled Hop goals: each at a sim time or when settled (from `schedule`, else
+        `hops` goals, each when settled), all queued before the first tick."""
+        from deprover_control.enums import HopMode, HopStart
+        from deprover_msgs.action import Hop
+        items = self.cfg.schedule or [{'when': 'settled'}] * self.cfg.hops
+        out = []
+        for item in items:
+            torque = float(item.get('torque_nm', self.cfg.hop_torque_nm))
+            if 'at_s' in item:
+                out.append(Hop.Goal(mode=int(HopMode.TORQUE), torque_nm=torque, start=int(HopStart.AT_TIME),
+                                    start_time_s=float(item['at_s'])))
+            else:
+                out.append(Hop.Goal(mode=int(HopMode.TORQUE), torque_nm=torque, start=int(HopStart.WHEN_SETTLED)))
+        return out
+
     def _scenario(self, link) -> None:
         cfg = self.cfg
-        start_x = None
-        last_print = 0.0
-        for i in range(cfg.hops):
-            # wait for the controller to be CLOSED (landed and settled)
-            while link.state() != ControllerStateId.CLOSED:
-                link.spin(0.05)
-                self._check_nodes(link)
-                self._sim_limit(link)
-            if start_x is None:
-                start_x = link.com_x()
-            ok, why = link.send_hop(cfg.hop_torque_nm)
-            if not ok:
-                raise Stop(1, f'hop {i + 1}: goal rejected ({why})')
-            self.say(f'[mission] hop {i + 1}/{cfg.hops}: goal accepted ({cfg.hop_torque_nm:g} N m)')
-            t_goal = time.monotonic()
-            while not link.hop_done():
-                link.spin(0.05)
-                self._check_nodes(link)
-                self._sim_limit(link)
-                if time.monotonic() - last_print > 2.0:
-                    last_print = time.monotonic()
-                    self.say(f'[mission] t = {link.sim_time_s():7.1f} s  hops {i}/{cfg.hops}  '
-                             f'T = {link.temperature_c():6.2f} degC  state {link.state_name()}')
-                if time.monotonic() - t_goal > cfg.hop_timeout_s:
-                    raise Stop(1, f'hop {i + 1}: no result within {cfg.hop_timeout_s} s of wall time')
-            res = link.hop_result()
-            self.say(f'[mission] hop {i + 1} done: success {res.success}, flight {res.flight_time_s:.2f} s, '
-                     f'{res.reason}')
-            if cfg.target_distance_m > 0 and abs(link.com_x() - start_x) >= cfg.target_distance_m:
-                raise Stop(0, f'target distance {cfg.target_distance_m:g} m reached after {i + 1} hops')
-        raise Stop(0, f'mission complete: {cfg.hops} hops')
+        goals = self.goals()
+        ok, why = link.queue_hops(goals, cfg.name)
+        if not ok:
+            raise Stop(1, f'scheduling: {why}')
+        self.say(f'[mission] {len(goals)} hop goal(s) queued: ' + ', '.join(
+            f'at {g.start_time_s:g} s' if g.start == HopStart.AT_TIME else 'when settled' for g in goals))
+        start_x = link.com_x()
+        link.start()
+        self.ticking_since = time.monotonic()
+        done, failures, last_print, t_last = 0, [], 0.0, time.monotonic()
+        while done < len(goals):
+            link.spin(0.05)
+            self._check_nodes(link)
+            self._check_faults(link)
+            for k in range(done, link.hops_done()):
+                res = link.hop_result(k)
+                self.say(f'[mission] hop {k + 1} done: success {res.success}, flight {res.flight_time_s:.2f} s, '
+                         f'{res.reason}')
+                if not res.success:
+                    failures.append(f'hop {k + 1}: {res.reason}')
+                done, t_last = k + 1, time.monotonic()
+                if cfg.target_distance_m > 0 and abs(link.com_x() - start_x) >= cfg.target_distance_m:
+                    self._end(failures, f'target distance {cfg.target_distance_m:g} m reached after {done} hops')
+            if done < len(goals):
+                self._sim_limit(link, done, len(goals))
+            if time.monotonic() - last_print > 2.0:
+                last_print = time.monotonic()
+                self.say(f'[mission] t = {link.sim_time_s():7.1f} s  hops {done}/{len(goals)}  '
+                         f'T = {link.temperature_c():6.2f} degC  state {link.state_name()}')
+            if time.monotonic() - t_last > cfg.hop_timeout_s:
+                raise Stop(1, f'hop {done + 1}: no result within {cfg.hop_timeout_s} s of wall time')
+        # the run ends at the sim-time limit, a defined tick: the bag is a function of the scenario
+        while link.sim_time_s() < cfg.duration_s - 1e-6:
+            link.spin(0.05)
+            self._check_nodes(link)
+            self._check_faults(link)
+        self.tick_wall_s = time.monotonic() - self.ticking_since
+        link.spin(END_QUIET_S)                 # the last tick's messages reach the recorder
+        self._end(failures, f'mission complete: {len(goals)} hops, {cfg.duration_s:g} s of sim time')
 
-    def _sim_limit(self, link) -> None:
+    @staticmethod
+    def _end(failures: list[str], why: str) -> None:
+        """A mission with a failed hop is a failure (exit 1), whatever else went well."""
+        if failures:
+            raise Stop(1, f'{why}, but {len(failures)} failed: ' + '; '.join(failures))
+        raise Stop(0, why)
+
+    def _check_faults(self, link) -> None:
+        """A lockstep timeout fails the mission, naming the node that did not publish."""
+        if link.faults:
+            from deprover_sim import icd
+            ev = link.faults[0]
+            topic = icd.BY_NAME.get(ev.subject)
+            node = topic.publisher if topic is not None else ev.source
+            self.failed_node = node
+            raise Stop(1, f'lockstep timeout: {node} did not publish {ev.subject} in time '
+                          f'(reported by {ev.source}: {ev.text}); commanded SAFE')
+
+    def _sim_limit(self, link, done: int, total: int) -> None:
         if link.sim_time_s() >= self.cfg.duration_s - 1e-6:
-            raise Stop(0, f'sim time limit {self.cfg.duration_s:g} s reached')
+            raise Stop(1, f'sim time limit {self.cfg.duration_s:g} s reached with {done} of {total} hops done')
 
 
 def run(config: Path | None, out: Path | None, hops: int | None, duration: float | None, realtime: bool,

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import os
+from types import SimpleNamespace
 from collections import defaultdict
 from pathlib import Path
 
@@ -34,19 +35,39 @@ def _read(path: Path) -> dict[str, list]:
     return {t: got.of(t) for t in REPLAYED}
 
 
+class _ReplayedGoal:
+    """Stands in for an action goal handle: the replayed controller queues and flies the goal;
+    nobody listens to its feedback or result."""
+
+    def __init__(self, goal, index: int) -> None:
+        self.request = goal
+        self.goal_id = SimpleNamespace(uuid=index.to_bytes(16, 'big'))
+
+    def execute(self) -> None:
+        pass
+
+    def publish_feedback(self, feedback) -> None:
+        pass
+
+
 def recorded_actions(events: list) -> list[tuple[int, str, tuple]]:
-    """(stamp, 'goal' | 'command', arguments) of the controller's accepted hop goals and received
-    commands, in stamp order, from the events' codes and values."""
+    """(after, 'goal' | 'command', arguments) of the controller's accepted hop goals and received
+    commands, in order, from the events' codes and values. `after` is the stamp of the last tick
+    the controller had processed when it came (-1: before the first tick) [ns]: it takes effect
+    before the next tick. Events without `after_tick_s` (older bags) use their own stamp."""
     actions = []
     for e in events:
         if e.source != 'thermal_controller':
             continue
         values = dict(zip(e.value_names, e.values))
+        after = values.get('after_tick_s')
+        after_ns = _stamp(e) if after is None else (-1 if after < 0 else int(round(after * NS_PER_S)))
         if e.code == EventCode.HOP_GOAL_ACCEPTED:
-            actions.append((_stamp(e), 'goal', (int(values['mode']), values['torque_nm'], values['target_speed_mps'])))
+            actions.append((after_ns, 'goal', (int(values['mode']), values['torque_nm'], values['target_speed_mps'],
+                                               int(values.get('start', 0)), values.get('start_time_s', 0.0))))
         elif e.code == EventCode.COMMAND_RECEIVED:
             args = [values[f'arg{i}'] for i in range(len(values)) if f'arg{i}' in values]
-            actions.append((_stamp(e), 'command', (int(values['opcode']), args)))
+            actions.append((after_ns, 'command', (int(values['opcode']), args)))
     actions.sort(key=lambda a: a[0])
     return actions
 
@@ -55,6 +76,8 @@ def replay(path: Path, controller_overrides: dict | None = None, estimator_overr
     """Re-run the bag's sensor data through fresh onboard nodes; report where they differ."""
     import rclpy
     from rclpy.context import Context
+
+    from rclpy.action import GoalResponse
 
     from deprover_msgs.action import Hop
     from deprover_sim.system.domain import DomainLease
@@ -93,6 +116,17 @@ def replay(path: Path, controller_overrides: dict | None = None, estimator_overr
             if not {'imu', 'contact', 'joint'} <= set(tick):   # the recorder missed a sample
                 incomplete += 1
                 continue
+            # goals and commands that came after the previous tick take effect before this one
+            while i_act < len(actions) and actions[i_act][0] < stamp:
+                _, kind, args = actions[i_act]
+                if kind == 'goal':
+                    goal = Hop.Goal(mode=args[0], torque_nm=args[1], target_speed_mps=args[2], start=args[3],
+                                    start_time_s=args[4])
+                    if ctl.on_goal(goal) == GoalResponse.ACCEPT:
+                        ctl.on_accepted(_ReplayedGoal(goal, i_act))
+                else:
+                    ctl.core.service(args[0], args[1])
+                i_act += 1
             while i_temp < len(temps) and _stamp(temps[i_temp]) <= stamp:
                 ctl.on_temperature(temps[i_temp])
                 i_temp += 1
@@ -101,13 +135,6 @@ def replay(path: Path, controller_overrides: dict | None = None, estimator_overr
                     est._add(key, tick[key])
             if 'joint' in tick:
                 ctl._add('joint', tick['joint'])
-            while i_act < len(actions) and actions[i_act][0] <= stamp:
-                _, kind, args = actions[i_act]
-                if kind == 'goal':
-                    ctl.on_goal(Hop.Goal(mode=args[0], torque_nm=args[1], target_speed_mps=args[2]))
-                else:
-                    ctl.core.service(args[0], args[1])
-                i_act += 1
         report = _compare(data, estimates, commands, len(by_stamp), len(actions), controller_overrides or {})
         report['incomplete_ticks_skipped'] = incomplete
         return report

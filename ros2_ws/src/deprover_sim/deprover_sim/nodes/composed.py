@@ -1,7 +1,8 @@
 """composed: the whole graph in one process on one executor (the ROS 2 component-container
-idea): plant, attitude_estimator, thermal_controller, motor_driver and, if `bag_recorder`
-parameters are given (its bag_path), the bag recorder. Same topics, same parameters (one
-node-scoped params file), same results as one process per node; no inter-process hops.
+idea): the bag recorder (its `bag_path` is required; `--no-recorder` leaves it out), then
+attitude_estimator, thermal_controller, motor_driver and plant. Same topics, same parameters
+(one node-scoped params file), same recorded streams as one process per node
+(tests/test_lockstep.py); no inter-process hops.
 
     ros2 run deprover_sim composed --ros-args --params-file all_nodes.yaml
 """

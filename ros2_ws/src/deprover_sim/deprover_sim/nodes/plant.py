@@ -3,9 +3,13 @@ the simulated sensors and the truth state; takes the PWM duty from /motor/pwm.
 
 Clock modes:
 * lockstep (deterministic): for each control tick n it publishes /clock t_n and the sensors
-  stamped t_n, then waits for the /motor/pwm carrying stamp t_n; if none comes within
-  `lockstep_timeout_s` of wall time it counts a missed tick and steps with the last duty.
-  The first tick waits for the start gate (`deprover_sim.lockstep.StartGate`).
+  stamped t_n, then waits for the /motor/pwm carrying stamp t_n and integrates to
+  t_{n+1} = t_n + that message's control period (the onboard mode's choice; 0: the default
+  rate). A PWM not there within `lockstep_timeout_s` of wall time is a fault: a LOCKSTEP_TIMEOUT
+  event (repeated each timeout) while it keeps waiting; it never steps with an older duty.
+  Sensors slower than the tick sample at the ticks that hold a multiple of their period
+  (`ticks.sample_due`, sim time). The first tick waits for the start gate
+  (`deprover_sim.lockstep.StartGate`).
 * realtime: steps on a wall-clock timer at the control rate with the latest duty (for
   hardware in the loop).
 Parameters: `PlantParams`, `RoverDescription`, `MotorModel` and `PlantNodeSettings`.
@@ -20,14 +24,16 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState, Temperature
+from std_msgs.msg import Empty
 
 from deprover_control.enums import EventCode, Phase, Severity
-from deprover_control.events import CoreEvent
+from deprover_control.events import CoreEvent, lockstep_timeout
 from deprover_control.motor_control import MotorModel
 from deprover_control.nodes.common import (COMMAND_QOS, STATE_QOS, Health, ParameterError, declare,
                                            reject_unknown_parameters, run_node, sensor_qos, to_ns, to_stamp)
 from deprover_control.params import spec
 from deprover_control.rover import RoverDescription
+from deprover_control.ticks import sample_due
 from deprover_control.units import NS_PER_S, celsius, seconds_to_ns
 from deprover_msgs.msg import BodyState2D, ContactSwitches, MotorPwm, RoverState, SunSensor
 from deprover_sim.errors import UsageError
@@ -44,13 +50,16 @@ class PlantNodeSettings:
     control_rate_hz: float = spec(50.0, 'control tick rate', 'Hz', lo=1.0, hi=1000.0)
     clock_mode: str = spec('lockstep', 'lockstep (deterministic, as fast as the graph) or realtime (paced '
                                        'to the wall clock)', choices=('lockstep', 'realtime'))
-    lockstep_timeout_s: float = spec(1.0, "wall time to wait for the tick's /motor/pwm", 's', lo=0.001, hi=60.0)
+    lockstep_timeout_s: float = spec(8.0, "wall time to wait for the tick's /motor/pwm before it is a fault", 's',
+                                     lo=0.01, hi=600.0)
+    max_period_s: float = spec(60.0, 'longest control period the plant accepts from the onboard mode', 's',
+                               lo=0.001, hi=3600.0)
     max_sim_time_s: float = spec(0.0, 'stop after this sim time (0: run until stopped)', 's', lo=0.0)
     start_delay_s: float = spec(0.0, 'wall time before the first tick', 's', lo=0.0, hi=3600.0)
     wait_for_peers: bool = spec(False, 'first tick once every ICD subscriber of the plant topics is there')
     extra_subscribers: int = spec(0, '... and this many more per topic (1: the bag recorder)', lo=0, hi=100)
+    wait_for_start: bool = spec(False, 'first tick only after /mission/start (the orchestrator has queued its goals)')
     reliable_sensors: bool = spec(True, 'sensor topics reliable (lockstep: every tick must arrive)')
-    temperature_rate_hz: float = spec(1.0, 'thermometer sample rate', 'Hz', lo=0.01, hi=1000.0)
     truth_rate_hz: float = spec(50.0, '/truth/rover_state rate', 'Hz', lo=0.01, hi=1000.0)
     clock_every_ticks: int = spec(1, 'publish /clock every N ticks (timers need >= 10 Hz of sim time)',
                                   lo=1, hi=1000)
@@ -59,11 +68,6 @@ class PlantNodeSettings:
 
 def _body(b) -> BodyState2D:
     return BodyState2D(x_m=b[0], z_m=b[1], pitch_rad=b[2], vx_mps=b[3], vz_mps=b[4], omega_radps=b[5])
-
-
-def _every(rate_hz: float, sample_hz: float) -> int:
-    """Ticks between samples of a sensor sampled at sample_hz on a rate_hz tick."""
-    return max(1, round(rate_hz / sample_hz))
 
 
 class PlantNode(Node):
@@ -82,11 +86,14 @@ class PlantNode(Node):
         self.mode = s.clock_mode
         self.timeout_s = s.lockstep_timeout_s
         self.max_sim_ns = seconds_to_ns(s.max_sim_time_s)
-        self.sun_every = _every(s.control_rate_hz, rover.sun_rate_hz)
-        self.temp_every = _every(s.control_rate_hz, s.temperature_rate_hz)
-        self.truth_every = _every(s.control_rate_hz, s.truth_rate_hz)
+        self.sun_period_ns = rover.sun_period_ns
+        self.temp_period_ns = rover.temperature_period_ns
+        self.truth_period_ns = int(round(NS_PER_S / s.truth_rate_hz))
+        self.clock_period_ns = s.clock_every_ticks * self.dt_ns
+        self.max_period_ns = seconds_to_ns(s.max_period_s)
         self.nan_imu_tick = s.inject_nan_imu_tick
-        self.clock_every = s.clock_every_ticks
+        self.prev_ns: int | None = None          # stamp of the previous tick published
+        self.period_ns = self.dt_ns              # the next step, from the tick's /motor/pwm
         sq = sensor_qos(s.reliable_sensors)
         self.clock_pub = self.create_publisher(ClockMsg, '/clock', COMMAND_QOS)
         self.imu_pub = self.create_publisher(Imu, '/imu', sq)
@@ -107,8 +114,10 @@ class PlantNode(Node):
         self.finished = False
         self.started = False
         delay_ns = seconds_to_ns(s.start_delay_s)
-        self.gate = (StartGate.for_graph(s.extra_subscribers, delay_ns) if s.wait_for_peers
-                     else StartGate({}, 0, delay_ns))
+        self.gate = (StartGate.for_graph(s.extra_subscribers, delay_ns, s.wait_for_start) if s.wait_for_peers
+                     else StartGate({}, 0, delay_ns, s.wait_for_start))
+        self.go = False
+        self.create_subscription(Empty, '/mission/start', self.on_start, STATE_QOS)
         self.created_ns = time.monotonic_ns()
         if self.mode == 'lockstep':
             self.create_timer(WALL_POLL_S, self.on_wall_lockstep, clock=self.wall)
@@ -121,33 +130,39 @@ class PlantNode(Node):
             return
         if not self.started:
             subs = {topic: self.count_subscribers(topic) for topic in self.gate.required}
-            if not self.gate.missing(subs, self.pwm_sub.get_publisher_count(), time.monotonic_ns() - self.created_ns):
+            if not self.gate.missing(subs, self.pwm_sub.get_publisher_count(), time.monotonic_ns() - self.created_ns,
+                                     self.go):
                 self.started = True
                 self.publish_tick()
             return
         if self.awaiting is not None and time.monotonic() - self.wait_start > self.timeout_s:
             self.missed += 1
-            if self.missed <= 5 or self.missed % 100 == 0:
-                self.health.event(CoreEvent.of(
-                    Severity.WARNING_LO, EventCode.LOCKSTEP_MISS,
-                    f'lockstep: no /motor/pwm for t = {self.awaiting / NS_PER_S:.3f} s within {self.timeout_s} s; '
-                    f'stepping with the last duty ({self.missed} missed)',
-                    stamp_s=self.awaiting / NS_PER_S, missed=self.missed))
-            self.advance()
+            self.health.event(lockstep_timeout('/motor/pwm', self.awaiting, self.timeout_s))
+            self.wait_start = time.monotonic()          # report again after another timeout
+
+    def on_start(self, msg: Empty) -> None:
+        self.go = True
 
     def on_wall_realtime(self) -> None:
         if not self.finished:
             self.advance()
 
     def on_pwm(self, msg: MotorPwm) -> None:
+        if self.mode == 'lockstep' and to_ns(msg.header.stamp) != self.awaiting:
+            return                                      # not the tick waited for (late or early)
         duty = msg.duty if math.isfinite(msg.duty) else 0.0
         self.duty, self.enable = max(-1.0, min(1.0, duty)), bool(msg.enable) and math.isfinite(msg.duty)
-        if self.mode == 'lockstep' and self.awaiting is not None and to_ns(msg.header.stamp) == self.awaiting:
+        period = int(msg.control_period_ns)
+        self.period_ns = self.dt_ns if period <= 0 else min(period, self.max_period_ns)
+        if self.mode == 'lockstep':
             self.advance()
 
     def advance(self) -> None:
         self.awaiting = None
-        self.core.step(self.duty, self.enable, self.dt_ns / NS_PER_S)
+        step_ns = self.period_ns if self.mode == 'lockstep' else self.dt_ns
+        if self.max_sim_ns > 0:
+            step_ns = min(step_ns, self.max_sim_ns - self.core.t_ns)
+        self.core.step(self.duty, self.enable, step_ns)
         self.tick += 1
         if self.max_sim_ns > 0 and self.core.t_ns >= self.max_sim_ns:
             self.finished = True
@@ -162,8 +177,9 @@ class PlantNode(Node):
     # ---------------------------------------------------------------- publishing
     def publish_tick(self, final: bool = False) -> None:
         c, t_ns = self.core, self.core.t_ns
+        prev, self.prev_ns = self.prev_ns, t_ns
         stamp = to_stamp(t_ns)
-        if self.tick % self.clock_every == 0 or final:
+        if sample_due(prev, t_ns, self.clock_period_ns) or final:
             self.clock_pub.publish(ClockMsg(clock=stamp))
         gyro, (ax, az) = c.imu()
         if self.tick == self.nan_imu_tick:
@@ -181,16 +197,16 @@ class PlantNode(Node):
         cs = ContactSwitches(closed=c.contact_switches())
         cs.header.stamp = stamp
         self.contact_pub.publish(cs)
-        if self.tick % self.sun_every == 0:
+        if sample_due(prev, t_ns, self.sun_period_ns):
             angle, irr, visible = c.sun_sensor()
             sun = SunSensor(sun_angle_rad=angle, irradiance_w_m2=irr, sun_visible=visible)
             sun.header.stamp = stamp
             self.sun_pub.publish(sun)
-        if self.tick % self.temp_every == 0:
+        if sample_due(prev, t_ns, self.temp_period_ns):
             temp = Temperature(temperature=celsius(c.thermometer()), variance=c.cfg.thermometer.std ** 2)
             temp.header.stamp = stamp
             self.temp_pub.publish(temp)
-        if self.tick % self.truth_every == 0 or final:
+        if sample_due(prev, t_ns, self.truth_period_ns) or final:
             self.truth_pub.publish(self.truth_msg())
         self.health.values = {'sim_time_s': f'{t_ns / NS_PER_S:.2f}', 'missed_ticks': str(self.missed)}
         if self.mode == 'lockstep' and not final:

@@ -43,8 +43,6 @@ def read_bag(path: Path, deserialize: Iterable[str], count_only: Iterable[str] |
                 counts[conn.topic] += 1
                 if conn.topic in want:
                     out.messages[conn.topic].append((t_ns, reader.deserialize(raw, conn.msgtype)))
-    except BagError:
-        raise
     except Exception as err:  # rosbags raises several types for damaged files
         raise BagError(f'{path}: cannot read the bag ({type(err).__name__}: {err})') from err
     out.counts = dict(counts)

@@ -24,6 +24,7 @@ from typing import Literal
 import numpy as np
 
 from deprover_control.thermal_law import LawConfig, decide, initial_decision, switch_distance
+from deprover_control.units import ZERO_C_K
 from deprover_sim.errors import ParameterError
 from deprover_sim.thermal.model import (ThermalParams, absorbed_heat_antiderivative_fn, absorbed_heat_fn,
                                         step_temperature, thresholds)
@@ -55,9 +56,9 @@ class ThermalRun:
         below = (self.temp_k[1:] < p.temp_min_k)
         shape = (-1,) + (1,) * (self.temp_k.ndim - 1)
         return {
-            't_max_c': self.temp_k.max(axis=0) - 273.15,
-            't_min_c': self.temp_k.min(axis=0) - 273.15,
-            't_final_c': self.temp_k[-1] - 273.15,
+            't_max_c': self.temp_k.max(axis=0) - ZERO_C_K,
+            't_min_c': self.temp_k.min(axis=0) - ZERO_C_K,
+            't_final_c': self.temp_k[-1] - ZERO_C_K,
             'time_above_max_s': (above * dt.reshape(shape)).sum(axis=0),
             'time_below_min_s': (below * dt.reshape(shape)).sum(axis=0),
             'open_fraction': (self.open_fraction * dt.reshape(shape)).sum(axis=0) / dt.sum(),
