@@ -75,7 +75,9 @@ def test_the_multirate_schedule_gives_the_50_hz_results(runs, fifty_hz):
     for hm, hr in zip(multi['hops'], ref['hops'], strict=True):
         assert hm['speed_mps'] == pytest.approx(hr['speed_mps'], rel=5e-3)
         assert abs(hm['hop_angle_deg'] - hr['hop_angle_deg']) < 0.2
-        assert abs(hm['landing_x_m'] - hr['landing_x_m']) < 1e-3
+        # the landing, from the hop's own lift-off (where a later hop starts depends on how the
+        # bounces after the previous landing went: a sensitive sequence, tests/test_hop_reference)
+        assert abs(hm['distance_m'] - hr['distance_m']) < 1e-3
     for key in ('temperature_min_c', 'temperature_max_c'):
         assert abs(multi[key] - ref[key]) < 0.1, key
     assert _state_sequence(runs['first']) == _state_sequence(fifty_hz)

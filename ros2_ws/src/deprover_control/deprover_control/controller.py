@@ -256,8 +256,8 @@ class ThermalControllerCore:
         c = self.cfg
         if self.state == S.HOP:
             return DeployCmd(MotorMode.TORQUE, self.hop_torque, max(self.hop_torque, 1e-9), 100.0)
-        if self._resting_closed():
-            return DeployCmd(MotorMode.OFF, 0.0, c.lid_torque_nm, c.lid_rate_radps)
+        if self._resting_closed() or self._coasting():
+            return DeployCmd(MotorMode.OFF, self._lid_target(), c.lid_torque_nm, c.lid_rate_radps)
         target = c.open_rad if self.state == S.OPEN else 0.0
         return DeployCmd(MotorMode.POSITION, target, c.lid_torque_nm, c.lid_rate_radps)
 
@@ -506,8 +506,21 @@ class ThermalControllerCore:
         return self._output()
 
     # ------------------------------------------------------------------ the control period
+    def _lid_target(self) -> float:
+        return self.cfg.open_rad if self.state == S.OPEN else 0.0
+
+    def _coasting(self) -> bool:
+        """Ballistic flight with the lid settled (multirate): the motor off, so the next tick
+        can be far away (a loop held for a long tick would kick the lid); the lid drifting off
+        its target turns it back on at the fast rate."""
+        if not self.cfg.multirate or not self._lid_settled() or self.phase != Phase.IN_FLIGHT:
+            return False
+        if self.state in (S.OPEN, S.FLIGHT_CLOSED):
+            return True
+        return self.state == S.CLOSE_BEFORE_LANDING and self.touchdown_ns is not None   # bouncing
+
     def _lid_settled(self) -> bool:
-        target = self.cfg.open_rad if self.state == S.OPEN else 0.0
+        target = self._lid_target()
         return (abs(self.last_hinge - target) <= self.cfg.lid_settled_rad
                 and abs(self.last_hinge_rate) < self.cfg.still_rate_radps)
 
@@ -523,9 +536,8 @@ class ThermalControllerCore:
             return fast
         if self.state == S.CLOSE_BEFORE_LANDING:
             # closed: the landing itself at the fast rate; the bounce flights after it are
-            # ballistic (the contact dynamics between them are not)
-            bouncing = self.touchdown_ns is not None and self.phase == Phase.IN_FLIGHT
-            return seconds_to_ns(c.flight_period_s) if bouncing else fast
+            # ballistic, coasting (the contact dynamics between them are not)
+            return seconds_to_ns(c.flight_period_s) if self._coasting() else fast
         if self.state in (S.OPEN, S.FLIGHT_CLOSED):
             period = c.flight_period_s
             if math.isfinite(self.last_ttl_s):

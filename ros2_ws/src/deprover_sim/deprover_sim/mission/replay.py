@@ -72,12 +72,23 @@ def recorded_actions(events: list) -> list[tuple[int, str, tuple]]:
     return actions
 
 
-def replay(path: Path, controller_overrides: dict | None = None, estimator_overrides: dict | None = None) -> dict:
-    """Re-run the bag's sensor data through fresh onboard nodes; report where they differ."""
-    import rclpy
-    from rclpy.context import Context
+def recorded_parameters(bag: Path) -> dict[str, dict]:
+    """The parameters each node ran with: the mission's params.yaml beside the bag (written by
+    the orchestrator), or nothing (a bag recorded by hand: the shipped defaults)."""
+    import yaml
+    path = Path(bag).parent / 'params.yaml'
+    if not path.is_file():
+        return {}
+    doc = yaml.safe_load(path.read_text()) or {}
+    return {name: dict((section or {}).get('ros__parameters') or {}) for name, section in doc.items()}
 
+
+def replay(path: Path, controller_overrides: dict | None = None, estimator_overrides: dict | None = None) -> dict:
+    """Re-run the bag's sensor data through fresh onboard nodes (with the parameters the run
+    used, plus the overrides); report where they differ."""
+    import rclpy
     from rclpy.action import GoalResponse
+    from rclpy.context import Context
 
     from deprover_msgs.action import Hop
     from deprover_sim.system.domain import DomainLease
@@ -100,8 +111,11 @@ def replay(path: Path, controller_overrides: dict | None = None, estimator_overr
     rclpy.init(args=[], context=context, domain_id=lease.domain_id)
     est = ctl = None
     try:
-        est = make_node(context, 'attitude_estimator', **(estimator_overrides or {}))
-        ctl = make_node(context, 'thermal_controller', **(controller_overrides or {}))
+        ran = recorded_parameters(Path(path))
+        est = make_node(context, 'attitude_estimator', **{**ran.get('attitude_estimator', {}),
+                                                          **(estimator_overrides or {})})
+        ctl = make_node(context, 'thermal_controller', **{**ran.get('thermal_controller', {}),
+                                                          **(controller_overrides or {})})
         estimates, commands = {}, {}
         est.pub.publish = lambda m: (estimates.__setitem__(_stamp(m), m), ctl._add('attitude', m))
         ctl.cmd_pub.publish = lambda m: commands.__setitem__(_stamp(m), m)
