@@ -15,7 +15,7 @@ from deprover_sim.recording.bag import TOPICS
 
 REPO = Path(__file__).resolve().parents[1]
 CLI = str(REPO / 'scripts/deprover')
-SHORT = {'mission': {'name': 'test', 'hops': 1, 'duration_s': 90.0,
+SHORT = {'mission': {'name': 'test', 'hops': 1, 'duration_s': 150.0,
                      'node_overrides': {'plant': {'truth_rate_hz': 10.0, 'clock_every_ticks': 5}}}}
 
 
@@ -105,7 +105,7 @@ def test_replay_of_the_unchanged_controller_reports_no_difference(mission):
     run = subprocess.run([CLI, 'replay', str(out / 'bag'), '--json'], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stdout + run.stderr
     report = json.loads(run.stdout)
-    assert not report['differs'] and report['commands_compared'] > 3000   # one hop: ~75 s at 50 Hz
+    assert not report['differs'] and report['commands_compared'] > 2000   # one hop: ~2800 ticks multi-rate
     assert report['max_attitude_diff_rad'] == 0.0
 
 

@@ -129,7 +129,7 @@ COMMANDS = [
     (S.CLOSED, MotorMode.OFF, 0.0, CFG.lid_torque_nm, CFG.lid_rate_radps),     # at rest, lid on its stop
     (S.HOP, MotorMode.TORQUE, HOP_TORQUE_NM, HOP_TORQUE_NM, 100.0),
     (S.OPEN, MotorMode.POSITION, math.pi, CFG.lid_torque_nm, CFG.lid_rate_radps),
-    (S.FLIGHT_CLOSED, MotorMode.POSITION, 0.0, CFG.lid_torque_nm, CFG.lid_rate_radps),
+    (S.FLIGHT_CLOSED, MotorMode.OFF, 0.0, CFG.lid_torque_nm, CFG.lid_rate_radps),   # lid settled: coasting
     (S.CLOSE_BEFORE_LANDING, MotorMode.POSITION, 0.0, CFG.lid_torque_nm, CFG.lid_rate_radps),
     (S.SAFE, MotorMode.POSITION, 0.0, CFG.lid_torque_nm, CFG.lid_rate_radps),
 ]
@@ -839,3 +839,11 @@ def test_closed_before_landing_the_landing_is_fast_and_the_bounces_after_it_slow
     out = r.flight(FACING_SURFACE, hinge_rad=0.0, hinge_rate_radps=0.0)      # a bounce flight
     assert out.state == S.CLOSE_BEFORE_LANDING and out.period_ns == seconds_to_ns(MULTI.flight_period_s)
     assert r.ground(hinge_rad=0.0, rate_radps=0.3).period_ns == seconds_to_ns(MULTI.fast_period_s)
+
+
+def test_in_flight_the_motor_is_off_only_while_the_lid_is_settled_on_its_target():
+    r = Rover().into(S.OPEN)
+    assert r.flight(FACING_SPACE, hinge_rad=math.pi / 2, hinge_rate_radps=0.5).command.mode == MotorMode.POSITION
+    assert r.flight(FACING_SPACE, hinge_rad=math.pi, hinge_rate_radps=0.0).command.mode == MotorMode.OFF
+    out = r.flight(FACING_SPACE, hinge_rad=math.pi - 2 * CFG.lid_settled_rad, hinge_rate_radps=0.0)
+    assert (out.command.mode, out.command.target) == (MotorMode.POSITION, math.pi)     # drifted: drive back

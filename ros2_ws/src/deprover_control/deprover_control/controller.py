@@ -510,10 +510,10 @@ class ThermalControllerCore:
         return self.cfg.open_rad if self.state == S.OPEN else 0.0
 
     def _coasting(self) -> bool:
-        """Ballistic flight with the lid settled (multirate): the motor off, so the next tick
-        can be far away (a loop held for a long tick would kick the lid); the lid drifting off
-        its target turns it back on at the fast rate."""
-        if not self.cfg.multirate or not self._lid_settled() or self.phase != Phase.IN_FLIGHT:
+        """Ballistic flight with the lid settled: the motor off (at any rate, so the 50 Hz
+        reference flies the same physics), and the next tick can be far away (a loop held over
+        a long tick would kick the lid); the lid drifting off its target turns it back on."""
+        if not self._lid_settled() or self.phase != Phase.IN_FLIGHT:
             return False
         if self.state in (S.OPEN, S.FLIGHT_CLOSED):
             return True

@@ -123,6 +123,11 @@ def specs(cls) -> list[tuple[str, Spec]]:
     return out
 
 
+def edge_default(cls, field_name: str):
+    """The default of a parameter field as the edge states it (deg, degC, G), exactly."""
+    return next(s.default for name, s in specs(cls) if name == field_name)
+
+
 def edge_value(s: Spec, si_value):
     return s.edge.from_si(si_value) if s.edge is not None else si_value
 

@@ -10,8 +10,11 @@ import numpy as np
 
 from deprover_sim.errors import UsageError
 from deprover_sim.hop.geometry import check_positive, check_range
+from deprover_sim.hop.studies import RoverParams
 
-TABLE2 = dict(torque=1e-3, ratio_h=0.2, gravity_g=1e-4, mass=1.2, width=0.12, height=0.12)
+_P = RoverParams()
+TABLE2 = dict(torque=_P.torque_nm, ratio_h=_P.ratio_h, gravity_g=_P.gravity_g, mass=_P.mass_kg, width=_P.width_m,
+              height=_P.height_m)
 
 
 def add_rover_args(p: argparse.ArgumentParser) -> None:

@@ -52,6 +52,10 @@ class ContactDynamics:
                               h_max_s=0.05)
         self.s_slice = slice(8, 16) if formulation == 'reduced' else slice(12, 20)
 
+    def use_law(self, law: TorqueLaw) -> None:
+        """Drive the hinge with this torque law from now on (the hop study switches push -> flight)."""
+        self.law = law
+
     # ---------------------------------------------------------------- state plumbing
     def full(self, y: np.ndarray) -> np.ndarray:
         """The DAE state of an own-formulation state."""

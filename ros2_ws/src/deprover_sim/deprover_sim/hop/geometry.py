@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from deprover_control.rover import hinge_offsets
+from deprover_control.rover import RoverDescription, hinge_offsets
 from deprover_control.units import STANDARD_GRAVITY_MPS2  # noqa: F401  (one definition, re-exported)
 from deprover_sim.errors import ParameterError
 
@@ -85,8 +85,11 @@ def _corners(w: float, h: float) -> tuple[tuple[float, float], ...]:
     return ((-w / 2, -h / 2), (w / 2, -h / 2), (w / 2, h / 2), (-w / 2, h / 2))
 
 
-def uniform_rover(mass_kg: float = 1.2, width_m: float = 0.12, height_m: float = 0.12,
-                  ratio_h: float = 0.2) -> RoverGeometry:
+_TABLE2 = RoverDescription()       # Table 2 (one definition)
+
+
+def uniform_rover(mass_kg: float = _TABLE2.mass_kg, width_m: float = _TABLE2.width_m,
+                  height_m: float = _TABLE2.height_m, ratio_h: float = _TABLE2.ratio_h) -> RoverGeometry:
     """Uniform-density rover of Table 2: total mass, width r, total height h, ratio_h = h_A / h."""
     check_positive('mass', mass_kg, 'kg')
     check_positive('width', width_m, 'm')
@@ -99,8 +102,8 @@ def uniform_rover(mass_kg: float = 1.2, width_m: float = 0.12, height_m: float =
                          inertia_b_kgm2=m_b * (width_m ** 2 + h_b ** 2) / 12.0)
 
 
-def rover_with_aspect(aspect: float, mass_kg: float = 1.2, width_m: float = 0.12, height_m: float = 0.12,
-                      ratio_h: float = 0.2) -> RoverGeometry:
+def rover_with_aspect(aspect: float, mass_kg: float = _TABLE2.mass_kg, width_m: float = _TABLE2.width_m,
+                      height_m: float = _TABLE2.height_m, ratio_h: float = _TABLE2.ratio_h) -> RoverGeometry:
     """Uniform rover of aspect ratio h/r at the mass and density (volume r^2 h) of (width, height)."""
     check_positive('aspect', aspect, '(h/r)')
     check_positive('width', width_m, 'm')

@@ -17,24 +17,25 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from deprover_control.motor_control import RPM_TO_RADPS, MotorModel
 from deprover_sim.hop.geometry import check_positive, check_range
 
 TorqueLaw = Callable[[float, float, float], float]
 """tau = law(t_s, theta_rad, theta_dot_radps) [N m]."""
 
-RPM_TO_RADPS = 2.0 * math.pi / 60.0
+_DATA_SHEET = MotorModel()         # Table 3, as the motor driver knows it (one definition)
 
 
 @dataclass(frozen=True)
 class DCMotor:
     """Brushed DC gear motor with H-bridge PWM drive."""
 
-    stall_torque_nm: float = 4.86e-3        # at the motor shaft, nominal voltage
-    no_load_speed_rpm: float = 6300.0       # at the motor shaft, nominal voltage
-    torque_constant_nm_per_a: float = 4.46e-3
-    gear_ratio: float = 275.0
+    stall_torque_nm: float = _DATA_SHEET.stall_torque_nm        # at the motor shaft, nominal voltage
+    no_load_speed_rpm: float = _DATA_SHEET.no_load_speed_rpm    # at the motor shaft, nominal voltage
+    torque_constant_nm_per_a: float = _DATA_SHEET.torque_constant_nm_per_a
+    gear_ratio: float = _DATA_SHEET.gear_ratio
     supply_voltage_v: float | None = None   # None: the nominal voltage k_e * omega_noload
-    gear_efficiency: float = 1.0            # eta in (0, 1]
+    gear_efficiency: float = _DATA_SHEET.gear_efficiency       # eta in (0, 1]
     back_emf: bool = True                   # False: torque-only model (no no-load speed limit)
     rotor_inertia_kgm2: float = 0.0         # J_rotor at the motor shaft
 

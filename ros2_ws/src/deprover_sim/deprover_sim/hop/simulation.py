@@ -186,7 +186,7 @@ class HopSimulation:
 
     def on_phase_event(self, t: float, y: np.ndarray, triggered: np.ndarray) -> str | None:
         if triggered[1]:                          # end of hinge travel during the push
-            self.dyn.law = self.cfg.flight_law
+            self.dyn.use_law(self.cfg.flight_law)
             self.endstop_time = t
         if triggered[0]:
             return StopReason.LIFTOFF if self.phase in (HopPhase.PUSH, HopPhase.CONTACT) else StopReason.TOUCHDOWN
@@ -264,7 +264,7 @@ class HopSimulation:
             out.hopped = False
         out.lifted_off = True
         t_lift = t
-        self.dyn.law = cfg.flight_law
+        self.dyn.use_law(cfg.flight_law)
         first = True
         while True:
             t, y, touched = self._fly(t, y)

@@ -10,6 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from deprover_control.params import edge_default
+from deprover_control.rover import RoverDescription
 from deprover_control.units import escape_velocity_mps
 from deprover_sim.hop.geometry import (STANDARD_GRAVITY_MPS2, RoverGeometry, check_positive, check_range,
                                        prototype_rover, rover_with_aspect, uniform_rover)
@@ -17,18 +19,22 @@ from deprover_sim.hop.motor import AngleServo, DCMotor, servo_motor_law
 from deprover_sim.hop.simulation import HopConfig, HopResult, nominal_config, simulate_hop
 
 
+_TABLE2 = RoverDescription()
+TABLE2_TORQUE_NM = 1e-3          # Table 2's constant hop torque
+
+
 @dataclass(frozen=True)
 class RoverParams:
     """Command-line parameters of a Table 2 rover (SI; gravity in multiples of g0)."""
 
-    torque_nm: float = 1e-3
-    ratio_h: float = 0.2
+    torque_nm: float = TABLE2_TORQUE_NM
+    ratio_h: float = _TABLE2.ratio_h
     aspect: float | None = None      # h/r at constant mass and density; None: use width/height
-    gravity_g: float = 1e-4
-    deploy: str = 'A'
-    mass_kg: float = 1.2
-    width_m: float = 0.12
-    height_m: float = 0.12
+    gravity_g: float = edge_default(RoverDescription, 'gravity_mps2')
+    deploy: str = _TABLE2.deploy
+    mass_kg: float = _TABLE2.mass_kg
+    width_m: float = _TABLE2.width_m
+    height_m: float = _TABLE2.height_m
 
     def geometry(self) -> RoverGeometry:
         if self.aspect is None:

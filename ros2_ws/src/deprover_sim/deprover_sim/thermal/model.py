@@ -34,6 +34,7 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
+from deprover_control.controller import ControllerConfig
 from deprover_control.units import ZERO_C_K  # noqa: F401  (one definition, re-exported)
 from deprover_sim.errors import ParameterError
 
@@ -45,6 +46,9 @@ def _finite_array(name: str, value) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise ParameterError(f'{name} = {value!r} is not a finite number')
     return arr
+
+
+_LIMITS = ControllerConfig()       # the allowable temperatures are the onboard software's (one definition)
 
 
 @dataclass(frozen=True)
@@ -64,8 +68,8 @@ class ThermalParams:
     heat_capacity_j_per_k: float = 1000.0        # C
     initial_temp_k: float = 30.0 + ZERO_C_K
     tumble_rate_radps: float = math.radians(30.0)
-    temp_max_k: float = 60.0 + ZERO_C_K
-    temp_min_k: float = -30.0 + ZERO_C_K
+    temp_max_k: float = _LIMITS.temp_max_k           # the operating range: the controller's
+    temp_min_k: float = _LIMITS.temp_min_k
 
     def __post_init__(self) -> None:
         ranges = {
