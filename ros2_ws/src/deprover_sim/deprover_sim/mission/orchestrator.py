@@ -442,6 +442,7 @@ class Mission:
 
     def _sim_limit(self, link, done: int, total: int) -> None:
         if link.sim_time_s() >= self.cfg.duration_s - 1e-6:
+            self.tick_wall_s = time.monotonic() - self.ticking_since
             raise Stop(1, f'sim time limit {self.cfg.duration_s:g} s reached with {done} of {total} hops done')
 
 
