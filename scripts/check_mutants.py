@@ -248,8 +248,8 @@ MUTANTS: tuple[Mutant, ...] = (
            k(C_EST, expr='rejected'), 'a NaN sun sample reaches the filter'),
     # ---------------------------------------------------------------- tick assembly
     Mutant('ticks_partial_never_flagged', CTL + 'ticks.py',
-           'out.append(Tick(s, d, partial=not all(c in d for c in self._required(s))))',
-           'out.append(Tick(s, d, partial=False))',
+           'out.append(Tick(s, d, partial=bool(lacking), missing=missing))',
+           'out.append(Tick(s, d, partial=False, missing=missing))',
            k(C_TIC, expr='assembly or partial or overflow'), 'an incomplete tick released as complete'),
     Mutant('ticks_late_equal_stamp_accepted', CTL + 'ticks.py',
            'if stamp_ns <= self.last_released_ns:', 'if stamp_ns < self.last_released_ns:',
