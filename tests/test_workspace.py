@@ -274,3 +274,39 @@ def test_the_orchestrator_finds_node_executables_through_the_ament_index_not_the
         path = executable(name)
         assert path == REPO / 'ros2_ws' / 'install' / pkg / 'lib' / pkg / exe
         assert 'scripts/bin' not in str(path)
+
+
+HEARTBEAT_NODE = '''
+from deprover_control.nodes.common import Health, run_node
+from rclpy.node import Node
+
+class Beating(Node):
+    def __init__(self):
+        super().__init__('beating')
+        self.health = Health(self, period_s=0.1)      # a steady (wall-clock) timer
+
+raise SystemExit(run_node(Beating))
+'''
+
+
+def test_the_executor_every_process_spins_fires_steady_timers_to_other_processes(ros):
+    # EventsExecutor spun without a timeout fires no timer and takes nothing from other
+    # processes (nodes.common.make_executor): a node process must beat here within seconds
+    import sys
+    import time
+    from diagnostic_msgs.msg import DiagnosticArray
+    from deprover_control.nodes.common import COMMAND_QOS
+    beats = []
+    ros.node('listener').create_subscription(DiagnosticArray, '/diagnostics', beats.append, COMMAND_QOS)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros.domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    proc = subprocess.Popen([sys.executable, '-c', HEARTBEAT_NODE], env=env, start_new_session=True)
+    try:
+        ros.spin_until(lambda: len(beats) >= 3, 30, 'three heartbeats from the node process')
+    finally:
+        proc.send_signal(2)
+        try:
+            proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:      # a hung executor ignores Ctrl-C: no orphan left
+            os.killpg(proc.pid, 9)
+            proc.wait(timeout=10)
+    assert proc.returncode == 0
