@@ -202,3 +202,22 @@ def test_analyze_rejects_missing_and_truncated_bags(tmp_path, mission):
     mcap.write_bytes(mcap.read_bytes()[: mcap.stat().st_size // 3])
     run = subprocess.run([CLI, 'analyze', str(broken)], capture_output=True, text=True, timeout=60)
     assert run.returncode == 2 and 'cannot read the bag' in run.stderr and 'Traceback' not in run.stderr
+
+
+def test_a_sigkilled_orchestrator_leaves_no_node_running_and_a_closed_bag(tmp_path):
+    proc, out = _start_mission(tmp_path)
+    try:
+        _read_until(proc, 'goal(s) queued', 120)
+        time.sleep(2.0)
+        os.kill(proc.pid, signal.SIGKILL)          # scripts/deprover execs the orchestrator
+        proc.wait(timeout=30)
+        deadline = time.monotonic() + 10.0
+        while _node_pids() and time.monotonic() < deadline:
+            time.sleep(0.2)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert not _node_pids(), 'a node outlived its orchestrator'
+    assert (out / 'bag' / 'metadata.yaml').exists(), 'the recorder closed its bag on the way out'
+    run = subprocess.run([CLI, 'analyze', str(out / 'bag'), '--json'], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0 and json.loads(run.stdout)['message_counts']['/imu'] > 50

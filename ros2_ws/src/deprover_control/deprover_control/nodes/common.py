@@ -193,6 +193,9 @@ def run_nodes(factories: list[Callable[[], Node]], args=None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
     finally:
+        # shutting down: a second Ctrl-C / SIGTERM must not interrupt closing (the bag)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
         if executor is not None:
             executor.shutdown(timeout_sec=1.0)
         for node in reversed(nodes):

@@ -123,7 +123,17 @@ def start_process(name: str, domain_id: int, overrides: dict | None = None, log=
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                PYTHONUNBUFFERED='1')
     return subprocess.Popen(cmd, env=env, stdout=log or subprocess.DEVNULL, stderr=subprocess.STDOUT,
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=_interrupt_when_parent_dies)
+
+
+def _interrupt_when_parent_dies() -> None:
+    """In the child, before exec: SIGINT when the process that started it dies, however it dies
+    (Linux PR_SET_PDEATHSIG), so no node outlives its orchestrator and the recorder closes its
+    bag on the way out."""
+    import ctypes
+    import signal
+    pr_set_pdeathsig = 1
+    ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, int(signal.SIGINT), 0, 0, 0)
 
 
 def ros_value(v) -> str:
