@@ -221,3 +221,21 @@ def test_a_sigkilled_orchestrator_leaves_no_node_running_and_a_closed_bag(tmp_pa
     assert (out / 'bag' / 'metadata.yaml').exists(), 'the recorder closed its bag on the way out'
     run = subprocess.run([CLI, 'analyze', str(out / 'bag'), '--json'], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0 and json.loads(run.stdout)['message_counts']['/imu'] > 50
+
+
+def test_an_unclosed_bag_is_salvaged_up_to_its_last_flushed_chunk(tmp_path, mission):
+    # what a SIGKILLed recorder leaves: the MCAP cut mid-chunk, no summary, no metadata.yaml
+    import shutil
+
+    from deprover_sim.recording.salvage import salvage
+    _, out = mission
+    bag = tmp_path / 'bag'
+    shutil.copytree(out / 'bag', bag)
+    (bag / 'metadata.yaml').unlink()
+    mcap = next(bag.glob('*.mcap'))
+    mcap.write_bytes(mcap.read_bytes()[: int(mcap.stat().st_size * 0.6)])
+    _, n = salvage(bag)
+    assert n > 1000 and (bag / 'metadata.yaml').exists() and (tmp_path / 'bag.unclosed').exists()
+    run = subprocess.run([CLI, 'analyze', str(bag), '--json'], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    assert json.loads(run.stdout)['message_counts']['/imu'] > 500

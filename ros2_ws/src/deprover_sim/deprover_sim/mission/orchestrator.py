@@ -309,6 +309,8 @@ class Mission:
             signal.signal(signal.SIGTERM, old_term)
         self.say(f'[mission] {why}')
         summary = None
+        if self.bag.exists() and not (self.bag / 'metadata.yaml').exists():
+            self._salvage()
         if (self.bag / 'metadata.yaml').exists():
             from deprover_sim.mission.analysis import analyze, format_summary, plot
             from deprover_sim.recording.bag import BagError
@@ -328,6 +330,17 @@ class Mission:
             self.say(format_summary(summary))
             self.say(f'[mission] bag {self.bag}, plots {self.out / "plots"}, summary {self.out / "summary.json"}')
         return code, summary
+
+    def _salvage(self) -> None:
+        """The recorder died before closing the bag: keep what its flushed chunks hold."""
+        from deprover_sim.recording.bag import BagError
+        from deprover_sim.recording.salvage import salvage
+        try:
+            _, n = salvage(self.bag)
+            self.say(f'[mission] the bag was not closed (recorder died): salvaged {n} messages of its flushed '
+                     f'chunks into {self.bag} (the original kept as {self.bag.name}.unclosed)')
+        except (BagError, OSError) as err:
+            self.say(f'[mission] the bag was not closed and could not be salvaged: {err}')
 
     def _on_sigint(self, signum, frame) -> None:
         self.interrupted = True
