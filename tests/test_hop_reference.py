@@ -36,15 +36,15 @@ RHS_BUDGET_FACTOR = 4.0     # a run may use this many times the rhs evaluations 
 REF = {
     # Table 2 rover, T = 1e-3 N m, deploy A, 1e-4 G, to rest: the nominal hop (docs/hop.md)
     'nominal': dict(
-        speed_mps=(0.022881608653, 0.022882380452, 0.022882308953),             # 22.88 mm/s, change 7.7e-7
-        hop_angle_deg=(3.8426739992, 3.8421919599, 3.8422367822),              # change 4.8e-4 deg
-        liftoff_time_s=(2.0416486624, 2.0411887371, 2.0412263850),             # change 4.6e-4 s
-        vx_mps=(0.0015334578258, 0.0015333174688, 0.0015333305383),
-        vz_mps=(0.022830166921, 0.022830949885, 0.022830877348),
-        spin_radps=(0.55874478488, 0.55812584026, 0.55817686998),              # change 6.2e-4 rad/s
-        hinge_at_liftoff_deg=(113.39803195, 113.32915301, 113.33479384),       # change 0.069 deg
-        flight_time_s=(44.025233886, 44.025896598, 44.025839286),              # change 6.6e-4 s
-        distance_m=(0.067510839437, 0.067505676334, 0.067506163851),           # change 5.2e-6 m
+        speed_mps=(0.02288158117, 0.022882290804, 0.022882352814),              # 22.88 mm/s, change 7.1e-7
+        hop_angle_deg=(3.8426797363, 3.8422021414, 3.8421881886),              # change 4.8e-4 deg
+        liftoff_time_s=(2.0416570091, 2.0412476985, 2.0412055266),             # change 4.1e-4 s
+        vx_mps=(0.00153345827, 0.0015333155187, 0.0015333141141),
+        vz_mps=(0.022830139346, 0.022830860167, 0.022830922411),
+        spin_radps=(0.55875770259, 0.55820558899, 0.55814886548),              # change 5.5e-4 rad/s
+        hinge_at_liftoff_deg=(113.39928997, 113.33799027, 113.33168249),       # change 0.061 deg
+        flight_time_s=(44.025286388, 44.025842237, 44.025882186),              # change 5.6e-4 s
+        distance_m=(0.067510939503, 0.067505507126, 0.067505506541),           # change 5.4e-6 m
     ),
     # torque sweep points (Fig. 11-12), first touchdown only
     'torque_1e-4': dict(
@@ -55,44 +55,44 @@ REF = {
         distance_m=(0.0090338960226, 0.0090352840260, 0.0090358399478),
     ),
     'torque_1e-2': dict(
-        speed_mps=(0.074531294580, 0.074534671852, 0.074534680929),            # 74.53 mm/s, change 3.4e-6
-        hop_angle_deg=(3.0169944361, 3.0157930783, 3.0157840684),              # change 1.2e-3 deg
-        liftoff_time_s=(0.64480443730, 0.64468130335, 0.64468045541),
-        flight_time_s=(151.68676533, 151.68758949, 151.68760010),
-        distance_m=(0.59502815837, 0.59482162281, 0.59481996144),
+        speed_mps=(0.074534518047, 0.074533468791, 0.074533854494),            # 74.53 mm/s, change 1.0e-6
+        hop_angle_deg=(3.0167966272, 3.0171242874, 3.0169885265),              # change 3.3e-4 deg
+        liftoff_time_s=(0.64465672696, 0.64469484975, 0.64468278806),
+        flight_time_s=(151.68544843, 151.68523741, 151.68532496),
+        distance_m=(0.59500974893, 0.59506510944, 0.59504178085),
     ),
     # ratio_h sweep point (Fig. 15-16)
     'ratio_h_0.5': dict(
-        speed_mps=(0.030589694483, 0.030589978766, 0.030590158919),            # 30.59 mm/s, change 2.8e-7
-        hop_angle_deg=(14.970862344, 14.970683990, 14.970543711),
-        liftoff_time_s=(3.2462224107, 3.2459367565, 3.2458052706),
-        flight_time_s=(60.859080574, 60.859321699, 60.859372472),
-        distance_m=(0.48091869319, 0.48091946955, 0.48091829968),
+        speed_mps=(0.030589671095, 0.03058989554, 0.030590076156),             # 30.59 mm/s, change 2.2e-7
+        hop_angle_deg=(14.9717609, 14.971618972, 14.971483985),
+        liftoff_time_s=(3.2461548773, 3.2459468058, 3.2458143065),
+        flight_time_s=(60.858525386, 60.858689541, 60.858739975),
+        distance_m=(0.48094214298, 0.48094251406, 0.48094151514),
     ),
     # the reversed deployment: A on the ground, B swings (docs/hop.md: 35.0 mm/s at 22.4 deg)
     'deploy_B': dict(
-        speed_mps=(0.035035164328, 0.035035298580, 0.035035357988),            # change 1.3e-7
-        hop_angle_deg=(22.372957604, 22.372883471, 22.372834487),
-        liftoff_time_s=(4.3850548401, 4.3848921949, 4.3848364090),
-        spin_radps=(-1.0340410246, -1.0338890483, -1.0338365919),
-        flight_time_s=(67.668623740, 67.668849690, 67.668876964),
-        distance_m=(0.90239991288, 0.90240354741, 0.90240356700),
+        speed_mps=(0.035033991365, 0.035034191233, 0.035034247947),            # change 2.0e-7
+        hop_angle_deg=(22.372151007, 22.372026322, 22.371979588),
+        liftoff_time_s=(4.3851255704, 4.3848986777, 4.3848465395),
+        spin_radps=(-1.0341238279, -1.0339114048, -1.0338623192),
+        flight_time_s=(67.666192169, 67.666461872, 67.666488218),
+        distance_m=(0.90230641465, 0.90231038808, 0.90231041199),
     ),
     # drop-tower experiment 1 (Table 4: deploy A, servo to 20 deg, 1e-3 G, 2.5 s), DC motor model
     'experiment_1_dc': dict(
-        speed_mps=(0.0063521426894, 0.0063521983059, 0.0063521990040),         # 6.35 mm/s, change 5.6e-8
-        hop_angle_deg=(-0.14170240130, -0.14155940721, -0.14144035815),        # change 1.4e-4 deg
-        liftoff_time_s=(0.025813294525, 0.025814586726, 0.025814549961),       # change 1.3e-6 s
-        vz_mps=(0.0063521232627, 0.0063521789183, 0.0063521796489),
-        hinge_at_liftoff_deg=(0.73559344076, 0.73563141347, 0.73563032934),
-        flight_time_s=(0.17766094528, 0.17764025032, 0.17764052856),
-        end_hinge_deg=(19.557936803, 19.557936795, 19.557936795),              # servo end point at 2.5 s
-        end_com_x_m=(0.00036295236065, 0.00036294822091, 0.00036295506952),   # touchdown slip resolved
+        speed_mps=(0.0063522019401, 0.0063522344369, 0.0063522330452),         # 6.35 mm/s, change 3.2e-8
+        hop_angle_deg=(-0.089555620295, -0.089389092284, -0.089321981354),     # change 1.7e-4 deg
+        liftoff_time_s=(0.025807566647, 0.025808695368, 0.025808958421),       # change 1.1e-6 s
+        vz_mps=(0.0063521941806, 0.0063522267062, 0.0063522253261),
+        hinge_at_liftoff_deg=(0.73542425834, 0.73545744623, 0.7354651911),
+        flight_time_s=(0.17751188841, 0.17749329665, 0.17748836714),
+        end_hinge_deg=(19.557936768, 19.557936762, 19.557936762),              # servo end point at 2.5 s
+        end_com_x_m=(0.00036411278487, 0.00036411618873, 0.00036411809958),   # touchdown slip resolved
     ),
 }
 # rhs evaluations at rtol 1e-6 (the budget is RHS_BUDGET_FACTOR times this)
-RHS_EVALS = {'nominal': 13431, 'torque_1e-4': 7878, 'torque_1e-2': 2409, 'ratio_h_0.5': 4551,
-             'deploy_B': 10407, 'experiment_1_dc': 6994}
+RHS_EVALS = {'nominal': 13784, 'torque_1e-4': 7878, 'torque_1e-2': 2403, 'ratio_h_0.5': 4581,
+             'deploy_B': 10413, 'experiment_1_dc': 7201}
 
 
 def _config(name: str, rtol: float = 1e-6):
@@ -194,35 +194,35 @@ def test_reference_value_at_the_default_tolerance(runs, case, key):
                                   f'({TOL_FACTOR:g} x the change rtol 1e-6 -> 1e-7 -> 1e-8: {v6!r}, {v7!r}, {v8!r})')
 
 
-def test_nominal_hop_comes_to_rest_on_one_of_its_two_bounce_branches(runs):
+def test_nominal_hop_comes_to_rest_within_its_bounce_band(runs):
     # After the first touchdown (46.07 s) the rover bounces; whether a nearly grazing corner
     # impact ends in a slip or not is decided at the microsecond level, so the bounce sequence
-    # has two branches and which one a run takes does not converge with rtol (an ill-conditioned
-    # outcome, not an integration error: each branch is reproduced to 0.1 mm):
-    #   5 bounces, rest at 69.54 mm, 74.36 s: rtol 5e-8, 1e-8, 1e-9, 1e-10
-    #   7 bounces, rest at 78.55 .. 78.70 mm, 73.63 .. 73.68 s: rtol 1e-6, 5e-7, 1e-7, 3e-11
-    # (a corner that touches down outside the friction cone starts slipping at once:
-    # ContactDynamics.slip_outside_cone). Each branch is pinned to 0.3 mm. Static friction in
-    # the slip branch of the contact law (mu instead of mu') puts the rest at 52 mm.
+    # branches and which branch a run takes does not converge with rtol (an ill-conditioned
+    # outcome, not an integration error). Measured (scripts/hop_reference_table.py):
+    #   rtol   2e-6  1e-6  5e-7  2e-7  1e-7  5e-8  2e-8  1e-8  1e-9  1e-10  3e-11
+    #   bounce 5     6     7     6     7     5     5     7     5     5      7
+    #   rest   69.49 67.61 78.65 69.17 78.60 69.57 69.59 78.60 69.53 69.53  78.64 mm
+    #   at     74.38 74.88 73.63 74.47 73.63 74.35 74.35 73.63 74.36 74.36  73.68 s
+    # Band: 66.5 .. 79.5 mm, 73.4 .. 75.1 s, 5 .. 7 bounces. Static friction in the slip branch
+    # of the contact law (mu instead of mu') puts the rest at 52 mm; a rover that never sticks
+    # again (the slip -> stick rule broken) never comes to rest.
     sim, res = runs['nominal']
-    branches = {5: (69.54, 74.36), 7: (78.62, 73.65)}
-    assert res.bounces in branches, f'{res.bounces} bounces: expected 5 or 7'
+    assert 5 <= res.bounces <= 7, f'{res.bounces} bounces: expected 5 .. 7'
     assert math.isfinite(res.rest_time_s), 'the nominal hop comes to rest'
-    x_mm, t_rest = branches[res.bounces]
-    assert res.rest_x_m * 1e3 == pytest.approx(x_mm, abs=0.3)
-    assert res.rest_time_s == pytest.approx(t_rest, abs=0.1)
+    assert 66.5 <= res.rest_x_m * 1e3 <= 79.5, f'rest at {res.rest_x_m * 1e3:.2f} mm'
+    assert 73.4 <= res.rest_time_s <= 75.1, f'rest at {res.rest_time_s:.2f} s'
 
 
 def test_converged_nominal_hop_at_rtol_1e_9():
     # The tolerance-converged lift-off, pinned much tighter than at the default rtol. Values at
-    # rtol 1e-9 / 1e-10 / 3e-11: speed 0.0228823463223 / 0.0228823451480 / 0.0228823449522 m/s,
-    # angle 3.84221303 / 3.84221376 / 3.84221410 deg, lift-off 2.04120635 / 2.04120698 /
-    # 2.04120707 s; tolerances 4x the largest change (speed 4.7e-9 m/s = 2e-7 relative).
+    # rtol 1e-9 / 1e-10 / 3e-11: speed 0.0228823507867 / 0.0228823504737 / 0.0228823504505 m/s,
+    # angle 3.84218878 / 3.84218908 / 3.84218911 deg, lift-off 2.0412067 / 2.04120686 /
+    # 2.04120687 s; tolerances 4x the largest change, at least 1.5e-9 m/s, 1.5e-6 deg, 1e-6 s.
     sim, res = probed_run('nominal', rtol=1e-9)
-    assert res.speed_mps == pytest.approx(0.0228823463223, abs=4.7e-9)
-    assert res.hop_angle_deg == pytest.approx(3.84221303, abs=3e-6)
-    assert res.liftoff_time_s == pytest.approx(2.04120635, abs=2.5e-6)
-    assert res.bounces in (5, 7)
+    assert res.speed_mps == pytest.approx(0.0228823507867, abs=1.5e-9)
+    assert res.hop_angle_deg == pytest.approx(3.84218878, abs=1.5e-6)
+    assert res.liftoff_time_s == pytest.approx(2.0412067, abs=1e-6)
+    assert 5 <= res.bounces <= 7
 
 
 # ------------------------------------------------------------------------------ fast path = eq. (6)
@@ -309,12 +309,6 @@ def test_sliding_rover_decelerates_at_kinetic_friction_times_gravity(v0):
     assert all(dyn.modes.mode[i] == ContactMode.SLIP for i in bottom), 'still sliding at 0.95 t_stop'
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    'model defect: a slipping corner goes back to STICK only once its velocity has reversed by '
-    'SLIP_REVERSAL_MPS = 1e-5 m/s, and slip_dir is fixed at the stick->slip switch, so after a slide '
-    'the two bottom corners end in SLIP with opposite directions, their kinetic forces cancel and '
-    'the rover glides on at 3.6e-6 m/s for ever (friction pushing one corner along its motion). '
-    'Found by this test; remove the marker when fixed.'))
 def test_rover_that_slid_to_a_stop_stays_at_rest():
     g = 1e-4 * G0
     model, y = _resting_rover(g)
@@ -325,9 +319,20 @@ def test_rover_that_slid_to_a_stop_stays_at_rest():
     for i, m in enumerate(dyn.modes.mode):
         if m == ContactMode.STICK:
             dyn.modes.mode[i], dyn.modes.slip_dir[i] = ContactMode.SLIP, 1.0
+    # Kinetic friction opposes the sliding velocity, so a slipping corner sticks again the moment
+    # its velocity reverses (ContactDynamics.corner_guards); with a reversal threshold (1e-5 m/s
+    # once) the two bottom corners ended slipping opposite ways, their kinetic forces cancelled
+    # and the rover glided on at 3.6e-6 m/s for ever. Measured: every contact corner STICK and
+    # |v| < 1e-11 m/s from 1.5 t_stop to 1.5 t_stop + 30 s; bounds 1e-9 m/s, 0.1 um.
     t_stop = v0 / (model.contact.mu_dynamic * g)
     res = dyn.integrate(0.0, y, 1.5 * t_stop)
-    assert abs(model.com(res.y)[2]) < 1e-7, f'still moving at {model.com(res.y)[2]:.3g} m/s'
+    assert abs(model.com(res.y)[2]) < 1e-9, f'still moving at {model.com(res.y)[2]:.3g} m/s'
+    in_contact = [m for m in dyn.modes.mode if m != ContactMode.FREE]
+    assert in_contact and all(m == ContactMode.STICK for m in in_contact), f'modes {list(dyn.modes.mode)}'
+    x_stop = model.com(res.y)[0]
+    later = dyn.integrate(res.t, res.y, res.t + 30.0)
+    assert abs(model.com(later.y)[0] - x_stop) < 1e-7, 'the rover creeps on after stopping'
+    assert abs(model.com(later.y)[2]) < 1e-9
 
 
 def test_slip_force_is_kinetic_friction_times_normal_force():

@@ -47,6 +47,9 @@ class AttitudeEstimatorNode(Node):
         self.core = AttitudeEstimatorCore(declare(self, EstimatorConfig, rover=rover))
         settings = declare(self, EstimatorNodeSettings)
         self.health = Health(self)
+        self.last = None                                  # the last estimate (for the heartbeat)
+        self.health.values_fn = lambda: ({} if self.last is None else {
+            'rejected_samples': str(self.last.rejected_samples), 'phase': self.last.phase.name})
         self.last_ns: int | None = None          # stamp of the last tick processed
         self.health.stamp_fn = lambda: self.last_ns or 0
         self.pub = self.create_publisher(AttitudeEstimate, '/attitude', STATE_QOS)
@@ -102,7 +105,7 @@ class AttitudeEstimatorNode(Node):
                                time_to_landing_s=est.time_to_landing_s, rejected_samples=est.rejected_samples)
         out.header.stamp = to_stamp(tick.stamp_ns)
         self.pub.publish(out)
-        self.health.values = {'rejected_samples': str(est.rejected_samples), 'phase': est.phase.name}
+        self.last = est
 
 
 def main(args=None) -> int:

@@ -116,6 +116,7 @@ class Health:
         self.level = DiagnosticStatus.OK
         self.message = 'ok'
         self.values: dict[str, str] = {}
+        self.values_fn: Callable[[], dict[str, str]] | None = None   # evaluated at each beat (not per tick)
         self.stamp_fn: Callable[[], int] = lambda: node.get_clock().now().nanoseconds
         self.timer = node.create_timer(period_s, self.beat, clock=clock) if period_s > 0 else None
 
@@ -136,8 +137,9 @@ class Health:
         self.counter += 1
         status = DiagnosticStatus(level=self.level, name=self.node.get_name(), message=self.message,
                                   hardware_id='deprover')
+        values = {**self.values, **(self.values_fn() if self.values_fn is not None else {})}
         status.values = [KeyValue(key='heartbeat', value=str(self.counter))] + [
-            KeyValue(key=k, value=v) for k, v in self.values.items()]
+            KeyValue(key=k, value=v) for k, v in values.items()]
         arr = DiagnosticArray(status=[status])
         arr.header.stamp = to_stamp(self.stamp_fn())
         self.diag.publish(arr)
@@ -169,6 +171,24 @@ def spin_forever(executor, context=None) -> None:
         executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
 
 
+def _spin_maybe_profiled(executor, nodes: list[Node]) -> None:
+    """spin_forever; with DEPROVER_PROFILE_DIR set, under cProfile, the statistics written to
+    <dir>/<node names>-<pid>.prof when the process ends (a tool for finding per-tick cost)."""
+    import os
+    folder = os.environ.get('DEPROVER_PROFILE_DIR')
+    if not folder:
+        spin_forever(executor)
+        return
+    import cProfile
+    profile = cProfile.Profile()
+    try:
+        profile.runcall(spin_forever, executor)
+    finally:
+        os.makedirs(folder, exist_ok=True)
+        names = '+'.join(n.get_name() for n in nodes)
+        profile.dump_stats(os.path.join(folder, f'{names}-{os.getpid()}.prof'))
+
+
 def run_nodes(factories: list[Callable[[], Node]], args=None) -> int:
     """The standard main() of one or several nodes in one process: init, build (parameter
     errors exit 2), spin on one executor, clean shutdown (nodes destroyed in reverse order)."""
@@ -185,7 +205,7 @@ def run_nodes(factories: list[Callable[[], Node]], args=None) -> int:
         executor = make_executor()
         for node in nodes:
             executor.add_node(node)
-        spin_forever(executor)
+        _spin_maybe_profiled(executor, nodes)
         return 0
     except ParameterError as err:
         print(f'error: {err}', file=sys.stderr)

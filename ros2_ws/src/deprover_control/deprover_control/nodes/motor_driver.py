@@ -44,6 +44,9 @@ class MotorDriverNode(Node):
         settings = declare(self, DriverNodeSettings)
         self.matcher = CommandMatcher(settings.command_wait_s)
         self.health = Health(self)
+        self.last_duty = 0.0
+        self.health.values_fn = lambda: {'duty': f'{self.last_duty:.5f}',
+                                         'watchdog': 'stale' if self.core.stale else 'ok'}
         self.pub = self.create_publisher(MotorPwm, '/motor/pwm', COMMAND_QOS)
         self.create_subscription(DeploymentCommand, '/deployment_cmd', self.on_command, COMMAND_QOS)
         self.create_subscription(JointState, '/joint_states', self.on_joint, sensor_qos(settings.reliable_sensors))
@@ -85,7 +88,7 @@ class MotorDriverNode(Node):
             pwm = MotorPwm(duty=out.duty, enable=out.enable, tick=self.ticks, control_period_ns=int(period))
             pwm.header.stamp = to_stamp(stamp)
             self.pub.publish(pwm)
-            self.health.values = {'duty': f'{out.duty:.5f}', 'watchdog': 'stale' if self.core.stale else 'ok'}
+            self.last_duty = out.duty
 
 
 def main(args=None) -> int:

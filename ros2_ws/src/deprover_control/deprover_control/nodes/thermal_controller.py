@@ -19,7 +19,6 @@ from dataclasses import dataclass
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.task import Future
 from sensor_msgs.msg import JointState, Temperature
 
 from deprover_control.controller import (ControllerConfig, HopGoal, HopOutcome, Inputs, Output,
@@ -59,6 +58,8 @@ class ThermalControllerNode(Node):
         self.core = ThermalControllerCore(declare(self, ControllerConfig, rover=rover))
         settings = declare(self, ControllerNodeSettings)
         self.health = Health(self)
+        self.state_id = ControllerStateId.CLOSED
+        self.health.values_fn = lambda: {'state': ControllerStateId(self.state_id).name}
         # events carry the stamp of the last control tick processed, so a replay of the bag
         # knows exactly between which ticks a goal or command arrived
         self.health.stamp_fn = lambda: max(0, self.last_tick_ns)
@@ -82,8 +83,8 @@ class ThermalControllerNode(Node):
         self.sequence = 0
         self.last_cmd: tuple | None = None
         self.last_state_pub: tuple | None = None
-        self.futures: dict[bytes, Future] = {}        # goal id -> its outcome
-        self.handles: dict[bytes, object] = {}        # goal id -> its goal handle (feedback)
+        self.handles: dict[bytes, object] = {}        # goal id -> its goal handle (queued or flying)
+        self.outcomes: dict[bytes, HopOutcome] = {}   # goal id -> its outcome, until executed
         self.last_estimate: AttitudeEstimate | None = None
         self.last_state_ns = -STATE_PERIOD_NS
         self.timeouts = 0
@@ -165,7 +166,7 @@ class ThermalControllerNode(Node):
                                  else math.nan, hops_completed=self.core.hops_completed, reason=out.reason)
             st.header.stamp = to_stamp(stamp_ns)
             self.state_pub.publish(st)
-        self.health.values = {'state': ControllerStateId(out.state).name}
+        self.state_id = out.state
         handle = self.handles.get(self.core.active)
         if handle is not None and self.core.hopping():
             est = self.last_estimate
@@ -178,10 +179,11 @@ class ThermalControllerNode(Node):
             self._resolve(key, HopOutcome(False, math.nan, math.nan, self.core.landing_x, f'aborted: {out.reason}'))
 
     def _resolve(self, key: bytes, outcome: HopOutcome) -> None:
-        future = self.futures.pop(key, None)
-        self.handles.pop(key, None)
-        if future is not None and not future.done():
-            future.set_result(outcome)
+        """The goal's outcome is known: execute it now (the result goes out at once)."""
+        handle = self.handles.pop(key, None)
+        if handle is not None:
+            self.outcomes[key] = outcome
+            handle.execute()
 
     # ---------------------------------------------------------------- hop action
     def _after_tick_s(self) -> float:
@@ -202,7 +204,7 @@ class ThermalControllerNode(Node):
         return GoalResponse.ACCEPT
 
     def on_accepted(self, goal_handle) -> None:
-        """Queue the accepted goal (in the order accepted) and run its execute callback."""
+        """Queue the accepted goal (in the order accepted); it is executed when it ends."""
         goal = goal_handle.request
         key = bytes(goal_handle.goal_id.uuid)
         torque, _ = self.core.check_hop(goal.mode, goal.torque_nm, goal.target_speed_mps, goal.start,
@@ -213,13 +215,15 @@ class ThermalControllerNode(Node):
                                        f'speed {goal.target_speed_mps:g} m/s, start {start.name}'
                                        + (f' at {goal.start_time_s:g} s' if start == HopStart.AT_TIME else ''),
                                        **self._goal_values(goal)))
-        self.futures[key] = Future()
         self.handles[key] = goal_handle
         self.core.enqueue_hop(HopGoal(key, torque, start, seconds_to_ns(goal.start_time_s)))
-        goal_handle.execute()
 
-    async def execute_hop(self, goal_handle) -> Hop.Result:
-        outcome: HopOutcome = await self.futures[bytes(goal_handle.goal_id.uuid)]
+    def execute_hop(self, goal_handle) -> Hop.Result:
+        """Runs once the outcome is known (`_resolve`): a goal stays ACCEPTED while it is queued
+        and while it flies (its feedback tells the phase), then goes EXECUTING -> SUCCEEDED or
+        ABORTED in one callback. (A coroutine awaiting the outcome would be resumed by rclpy's
+        executors on every spin, busy-waiting for the whole hop.)"""
+        outcome = self.outcomes.pop(bytes(goal_handle.goal_id.uuid))
         result = Hop.Result(success=outcome.success, flight_time_s=outcome.flight_time_s,
                             liftoff_speed_mps=outcome.liftoff_speed_mps, landing_x_m=outcome.landing_x_m,
                             landing_z_m=0.0, reason=outcome.reason)

@@ -23,8 +23,6 @@ from deprover_sim.hop.integrator import Stats, StepResult, Tolerances, integrate
 from deprover_sim.hop.motor import TorqueLaw
 from deprover_sim.hop.multibody import N_CORNERS, ContactModes, TwoBodyModel
 
-SLIP_REVERSAL_MPS = 1e-5      # slip -> stick once the sliding velocity reverses by this much
-
 Formulation = Literal['dae', 'reduced']
 ExtraGuards = Callable[[float, np.ndarray, float, float], np.ndarray]
 """(t, y, deepest penetration [m], lowest corner height [m]) -> guard values."""
@@ -94,7 +92,8 @@ class ContactDynamics:
             if z < 0.0:
                 pen = max(pen, -z)
                 if self.modes.mode[i] == ContactMode.SLIP:
-                    g[i] = vx * self.modes.slip_dir[i] + SLIP_REVERSAL_MPS
+                    # kinetic friction opposes the sliding: stick the moment the velocity reverses
+                    g[i] = vx * self.modes.slip_dir[i]
                 else:
                     fz = max(0.0, self.k * (-z) - self.c * vz)
                     g[i] = self.mu * fz - abs(self.k * s[i] + self.c * vx)

@@ -9,7 +9,6 @@ import rclpy
 from std_msgs.msg import Empty
 from rclpy.action import ActionClient
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
 from deprover_sim import icd
@@ -17,30 +16,34 @@ from deprover_control.enums import ControllerStateId, EventCode, Opcode
 from deprover_control.nodes.common import COMMAND_QOS, EVENT_QOS, STATE_QOS, to_ns
 from deprover_control.units import NS_PER_S, celsius
 from deprover_msgs.action import Hop
-from deprover_msgs.msg import ControllerState, Event, RoverState
+from deprover_msgs.msg import ControllerState, Event
 from deprover_msgs.srv import Command
 
 RECORDER = 1      # the bag recorder's subscription on every topic
 
 
 class LiveLink:
+    """A supervisor's view: heartbeats (/diagnostics: liveness, and the plant's sim time, x and
+    temperature once a wall second), controller state, events, the Hop action client and the
+    command service. It takes none of the per-tick streams (/clock, /truth/rover_state): they
+    cost the graph as much CPU as the plant on this machine."""
+
     def __init__(self, domain_id: int) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
-        from rosgraph_msgs.msg import Clock
+        from deprover_control.nodes.common import make_executor
         os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
         self.context = Context()
         rclpy.init(args=[], context=self.context, domain_id=domain_id)
         self.node = Node('mission_orchestrator', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor = make_executor(self.context)
         self.executor.add_node(self.node)
         self.beats: dict[str, float] = {}
         self._state: ControllerState | None = None
-        self._truth: RoverState | None = None
-        self._clock_ns = 0
+        self.plant: dict[str, str] = {}            # the plant's last heartbeat values
+        self.plant_beats = 0
+        self.sim_end_s: float | None = None        # from the plant's SIMULATION_END event
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, COMMAND_QOS)
         self.node.create_subscription(ControllerState, '/controller/state', self._on_state, STATE_QOS)
-        self.node.create_subscription(RoverState, '/truth/rover_state', self._on_truth, STATE_QOS)
-        self.node.create_subscription(Clock, '/clock', self._on_clock, 10)
         self.node.create_subscription(Event, '/events', self._on_event, EVENT_QOS)
         self.start_pub = self.node.create_publisher(Empty, '/mission/start', STATE_QOS)
         self.faults: list = []                     # LOCKSTEP_TIMEOUT events, in arrival order
@@ -52,19 +55,19 @@ class LiveLink:
         now = time.monotonic()
         for st in msg.status:
             self.beats[st.name] = now
+            if st.name == 'plant':
+                self.plant = {kv.key: kv.value for kv in st.values}
+                self.plant_beats += 1
 
     def _on_event(self, msg) -> None:
         if msg.code == EventCode.LOCKSTEP_TIMEOUT:
             self.faults.append(msg)
+        elif msg.code == EventCode.SIMULATION_END and msg.source == 'plant':
+            values = dict(zip(msg.value_names, msg.values))
+            self.sim_end_s = float(values.get('sim_time_s', to_ns(msg.header.stamp) / NS_PER_S))
 
     def _on_state(self, msg) -> None:
         self._state = msg
-
-    def _on_truth(self, msg) -> None:
-        self._truth = msg
-
-    def _on_clock(self, msg) -> None:
-        self._clock_ns = to_ns(msg.clock)
 
     def spin(self, seconds: float) -> None:
         end = time.monotonic() + seconds
@@ -97,14 +100,36 @@ class LiveLink:
         state = self.state()
         return '?' if state is None else state.name
 
+    def _plant_value(self, key: str) -> float:
+        try:
+            return float(self.plant[key])
+        except (KeyError, ValueError):
+            return math.nan
+
     def com_x(self) -> float:
-        return self._truth.com_x_m if self._truth else 0.0
+        """The rover's x at the plant's last heartbeat [m] (NaN before the first)."""
+        return self._plant_value('com_x_m')
 
     def temperature_c(self) -> float:
-        return celsius(self._truth.temperature_k) if self._truth else math.nan
+        return self._plant_value('temperature_c')
 
     def sim_time_s(self) -> float:
-        return self._clock_ns / NS_PER_S
+        """Sim time: exact once the plant has ended, else at its last heartbeat [s]."""
+        if self.sim_end_s is not None:
+            return self.sim_end_s
+        t = self._plant_value('sim_time_s')
+        return 0.0 if math.isnan(t) else t
+
+    def sim_ended(self) -> bool:
+        """The plant reached its sim-time limit (its SIMULATION_END event came)."""
+        return self.sim_end_s is not None
+
+    def wait_plant_beat(self, timeout_s: float = 3.0) -> bool:
+        """Spin until the plant's next heartbeat (fresh x, T and sim time); False on timeout."""
+        n, deadline = self.plant_beats, time.monotonic() + timeout_s
+        while self.plant_beats == n and time.monotonic() < deadline:
+            self.spin(0.02)
+        return self.plant_beats > n
 
     # ------------------------------------------------------------ commands
     def queue_hops(self, goals: list, mission_name: str) -> tuple[bool, str]:

@@ -321,7 +321,8 @@ class Mission:
                 return code or 1, None
             summary.update({'mission': self.cfg.name, 'exit_code': code, 'end_reason': why,
                             'failed_node': self.failed_node, 'wall_time_s': wall,
-                            'real_time_factor': sim_s / wall if wall > 0 else None, 'bag': str(self.bag),
+                            'real_time_factor': summary.get('sim_time_s', sim_s) / wall if wall > 0 else None,
+                            'bag': str(self.bag),
                             'tick_wall_s': self.tick_wall_s, 'composed': self.cfg.composed,
                             'ticks_per_s': (summary.get('message_counts', {}).get('/imu', 0) / self.tick_wall_s
                                             if self.tick_wall_s else None)})
@@ -416,7 +417,8 @@ class Mission:
                 if not res.success:
                     failures.append(f'hop {k + 1}: {res.reason}')
                 done, t_last = k + 1, time.monotonic()
-                if cfg.target_distance_m > 0 and abs(link.com_x() - start_x) >= cfg.target_distance_m:
+                if cfg.target_distance_m > 0 and link.wait_plant_beat() and \
+                        abs(link.com_x() - start_x) >= cfg.target_distance_m:
                     self._end(failures, f'target distance {cfg.target_distance_m:g} m reached after {done} hops')
             if done < len(goals):
                 self._sim_limit(link, done, len(goals))
@@ -427,7 +429,7 @@ class Mission:
             if time.monotonic() - t_last > cfg.hop_timeout_s:
                 raise Stop(1, f'hop {done + 1}: no result within {cfg.hop_timeout_s} s of wall time')
         # the run ends at the sim-time limit, a defined tick: the bag is a function of the scenario
-        while link.sim_time_s() < cfg.duration_s - 1e-6:
+        while not link.sim_ended():
             link.spin(0.05)
             self._check_nodes(link)
             self._check_faults(link)
@@ -454,7 +456,7 @@ class Mission:
                           f'(reported by {ev.source}: {ev.text}); commanded SAFE')
 
     def _sim_limit(self, link, done: int, total: int) -> None:
-        if link.sim_time_s() >= self.cfg.duration_s - 1e-6:
+        if link.sim_ended():
             self.tick_wall_s = time.monotonic() - self.ticking_since
             raise Stop(1, f'sim time limit {self.cfg.duration_s:g} s reached with {done} of {total} hops done')
 

@@ -106,6 +106,7 @@ class PlantNode(Node):
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.health = Health(self)
         self.health.stamp_fn = lambda: self.core.t_ns
+        self.health.values_fn = self.progress
         self.duty, self.enable = 0.0, False
         self.tick = 0
         self.missed = 0
@@ -208,10 +209,16 @@ class PlantNode(Node):
             self.temp_pub.publish(temp)
         if sample_due(prev, t_ns, self.truth_period_ns) or final:
             self.truth_pub.publish(self.truth_msg())
-        self.health.values = {'sim_time_s': f'{t_ns / NS_PER_S:.2f}', 'missed_ticks': str(self.missed)}
         if self.mode == 'lockstep' and not final:
             self.awaiting = t_ns
             self.wait_start = time.monotonic()
+
+    def progress(self) -> dict[str, str]:
+        """The heartbeat's values: where the simulation is (for supervisors; not tick data)."""
+        tr = self.core.truth
+        return {'sim_time_s': f'{self.core.t_ns / NS_PER_S:.3f}', 'missed_ticks': str(self.missed),
+                'com_x_m': f'{tr.com[0]:.6f}', 'temperature_c': f'{celsius(tr.temperature_k):.3f}',
+                'finished': str(self.finished).lower()}
 
     def truth_msg(self) -> RoverState:
         tr = self.core.truth
