@@ -227,7 +227,9 @@ class PlantCore:
 
                 res = self.dyn.integrate(t, y, t1, h0=self._h, on_step=on_step)
                 y = res.y
-                self._h = max(MIN_STEP_S, min(t1 - t, MAX_FIRST_STEP_S))
+                # the next tick starts with the step the error control proposed (the duty may
+                # change at the boundary: a too-long first step is rejected and retried)
+                self._h = max(MIN_STEP_S, res.h_next_s) if math.isfinite(res.h_next_s) else MAX_FIRST_STEP_S
             self.y = y
         self.touched = [bool(v) for v in touched]
         self.t_ns += dt_ns

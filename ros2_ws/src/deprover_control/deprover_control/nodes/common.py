@@ -119,6 +119,13 @@ class Health:
         self.values_fn: Callable[[], dict[str, str]] | None = None   # evaluated at each beat (not per tick)
         self.stamp_fn: Callable[[], int] = lambda: node.get_clock().now().nanoseconds
         self.timer = node.create_timer(period_s, self.beat, clock=clock) if period_s > 0 else None
+        # the first beat at once (a supervisor knows the node is up without waiting a period)
+        self._first = node.create_timer(0.0, self._first_beat, clock=clock) if period_s > 0 else None
+
+    def _first_beat(self) -> None:
+        self._first.cancel()
+        self.node.destroy_timer(self._first)
+        self.beat()
 
     def event(self, ev: CoreEvent) -> None:
         """Publish one event (stamped with the node's `stamp_fn`) and log it."""

@@ -38,6 +38,7 @@ from deprover_msgs.srv import Command
 CHECK_PERIOD_S = 0.1               # stale-input check on sim time
 DEADLINE_POLL_S = 0.02             # wall-clock period of the lockstep-timeout check
 STATE_PERIOD_NS = NS_PER_S         # /controller/state at least this often (and on change), at ticks
+FEEDBACK_PERIOD_NS = NS_PER_S      # Hop feedback at least this often (and on a state change), at ticks
 TICKS_STOPPED_NS = 200_000_000     # no tick for this long: the timer commands (SAFE still closes)
 CHANNEL_TOPICS = {'attitude': '/attitude', 'joint': '/joint_states', 'temp': '/temperature'}
 CHANNEL_STALE = {'attitude': 'attitude estimate stale', 'joint': 'encoder stale', 'temp': 'temperature stale'}
@@ -86,6 +87,8 @@ class ThermalControllerNode(Node):
         self.handles: dict[bytes, object] = {}        # goal id -> its goal handle (queued or flying)
         self.outcomes: dict[bytes, HopOutcome] = {}   # goal id -> its outcome, until executed
         self.last_estimate: AttitudeEstimate | None = None
+        self.last_feedback: tuple | None = None       # (goal, state) of the last Hop feedback
+        self.last_feedback_ns = 0
         self.last_state_ns = -STATE_PERIOD_NS
         self.timeouts = 0
         self._emit(self.core.check(0), 0, publish_command=False)    # the initial state, latched
@@ -168,7 +171,10 @@ class ThermalControllerNode(Node):
             self.state_pub.publish(st)
         self.state_id = out.state
         handle = self.handles.get(self.core.active)
-        if handle is not None and self.core.hopping():
+        feedback_key = (self.core.active, out.state)
+        if handle is not None and self.core.hopping() and (
+                feedback_key != self.last_feedback or stamp_ns - self.last_feedback_ns >= FEEDBACK_PERIOD_NS):
+            self.last_feedback, self.last_feedback_ns = feedback_key, stamp_ns
             est = self.last_estimate
             handle.publish_feedback(Hop.Feedback(controller_state=int(out.state),
                                                  time_since_liftoff_s=est.time_since_liftoff_s if est else math.nan,

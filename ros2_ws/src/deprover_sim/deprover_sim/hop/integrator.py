@@ -61,6 +61,7 @@ class StepResult:
     y: np.ndarray
     reason: str                 # 'end' or the event callback's reason
     stats: Stats = field(default_factory=Stats)
+    h_next_s: float = math.nan  # the step the error control proposes next (before clipping to t_end)
 
 
 def integrate(rhs: Rhs, t0: float, y0: np.ndarray, t_end: float, tol: Tolerances,
@@ -85,7 +86,8 @@ def integrate(rhs: Rhs, t0: float, y0: np.ndarray, t_end: float, tol: Tolerances
     g0 = guards(t, y) if guards is not None else None
     retries = 0
     while t < t_end:
-        h = min(h, t_end - t, tol.h_max_s)
+        h_full = min(h, tol.h_max_s)
+        h = min(h_full, t_end - t)
         if h < tol.h_min_s:
             raise SimulationError(f'step size collapsed to {h:.3g} s at t = {t:.6g} s')
         ks[0] = k1
@@ -134,5 +136,8 @@ def integrate(rhs: Rhs, t0: float, y0: np.ndarray, t_end: float, tol: Tolerances
                 return StepResult(t, y, reason, stats)
         elif guards is not None:
             g0 = g1
+        h_taken = h
         h *= min(5.0, 0.9 * en ** -0.2) if en > 1e-10 else 5.0
-    return StepResult(t, y, 'end', stats)
+        if t >= t_end and h_taken < h_full:
+            h = h_full          # the last step was clipped to t_end: propose what was due
+    return StepResult(t, y, 'end', stats, h)

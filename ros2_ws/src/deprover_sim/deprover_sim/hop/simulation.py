@@ -26,7 +26,6 @@ from enum import Enum
 from typing import Literal
 
 import numpy as np
-from scipy.optimize import brentq
 
 from deprover_sim.errors import ParameterError
 from deprover_sim.hop.contact import GroundContact
@@ -384,6 +383,7 @@ def rigid_flight(model: TwoBodyModel, t0: float, y: np.ndarray) -> tuple[float, 
     k = int(below[0]) if below.size else n - 1
     lo = float(ts[max(k - 1, 0)])
     hi = float(ts[k])
+    from scipy.optimize import brentq      # here: scipy costs a node process 0.4 s to import
     dt = brentq(zmin, lo, hi, xtol=1e-12) if zmin(lo) > 0 else lo
     return t0 + dt, rigid_state(model, y, dt)
 

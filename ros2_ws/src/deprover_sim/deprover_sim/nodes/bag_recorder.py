@@ -1,7 +1,7 @@
 """bag_recorder node: records every topic of the system to a rosbag2 bag (MCAP, version 9).
 
 Subscribes raw (serialized CDR, no deserialisation cost) to the topics of
-`deprover_sim.recording.bag.TOPICS` (the ICD topics and the Hop action's) and stamps each message with the sim time of its arrival.
+`deprover_sim.recording.bag.TOPICS` (the ICD topics and the Hop action's) and logs each message at its own stamp (`BagWriter.record`).
 On SIGINT/SIGTERM, or when the node is destroyed, the bag is closed valid with everything
 received so far (metadata.yaml written). It never overwrites an existing bag.
 Parameter `bag_path` (required): the bag folder to create.
@@ -62,7 +62,7 @@ class BagRecorderNode(Node):
 
     def _writer(self, topic: str):
         def write(data: bytes) -> None:
-            self.bag.write(topic, self.get_clock().now().nanoseconds, data)
+            self.bag.record(topic, data)
         return write
 
     def counts(self) -> dict[str, int]:

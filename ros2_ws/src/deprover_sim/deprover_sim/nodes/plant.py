@@ -61,7 +61,7 @@ class PlantNodeSettings:
     wait_for_start: bool = spec(False, 'first tick only after /mission/start (the orchestrator has queued its goals)')
     reliable_sensors: bool = spec(True, 'sensor topics reliable (lockstep: every tick must arrive)')
     truth_rate_hz: float = spec(50.0, '/truth/rover_state rate', 'Hz', lo=0.01, hi=1000.0)
-    clock_every_ticks: int = spec(1, 'publish /clock every N ticks (timers need >= 10 Hz of sim time)',
+    clock_every_ticks: int = spec(5, 'publish /clock every N control periods of sim time (timers need >= 10 Hz)',
                                   lo=1, hi=1000)
     inject_nan_imu_tick: int = spec(-1, 'fault injection: NaN gyro at this tick (-1: never)', lo=-1)
 

@@ -60,6 +60,24 @@ def project_typestore(share: Path | None = None):
     return store
 
 
+def stamped_first(store, msgtype: str) -> bool:
+    """The type's first field is a std_msgs/Header or a builtin_interfaces/Time (so its CDR
+    payload starts with the stamp: int32 sec, uint32 nanosec after the 4-byte encapsulation)."""
+    from rosbags.typesys.store import Nodetype
+    fields = store.fielddefs[msgtype][1]
+    if not fields:
+        return False
+    kind, rest = fields[0][1]
+    return kind == Nodetype.NAME and rest in ('std_msgs/msg/Header', 'builtin_interfaces/msg/Time')
+
+
+def cdr_stamp_ns(data: bytes) -> int:
+    """The leading stamp of a CDR payload of a `stamped_first` type [ns]."""
+    import struct
+    sec, nsec = struct.unpack_from('<iI' if data[1] == 1 else '>iI', data, 4)
+    return sec * 1_000_000_000 + nsec
+
+
 def _fields_text(store, msgtype: str) -> tuple[str, list[str]]:
     """ros2msg text of one type's fields, and the complex types it uses."""
     from rosbags.typesys.store import Nodetype
@@ -128,7 +146,20 @@ class BagWriter:
             else:
                 self.connections[topic] = self.writer.add_connection(topic, msgtype, typestore=store)
             self.counts[topic] = TopicCount(topic, msgtype)
+        self.stamped = {topic: stamped_first(store, msgtype) for topic, (msgtype, _) in topics.items()}
+        self.latest_stamp_ns = 0
         self.closed = False
+
+    def record(self, topic: str, data: bytes) -> None:
+        """Write one received message, logged at its own stamp (sim time: the same log times on
+        every rerun), or, for a type without a leading stamp (the action's feedback and status),
+        at the latest stamp recorded."""
+        if self.stamped[topic]:
+            t_ns = cdr_stamp_ns(data)
+            self.latest_stamp_ns = max(self.latest_stamp_ns, t_ns)
+        else:
+            t_ns = self.latest_stamp_ns
+        self.write(topic, t_ns, data)
 
     def write(self, topic: str, t_ns: int, data: bytes) -> None:
         if self.closed:

@@ -1,0 +1,55 @@
+"""The recorder logs each message at its own stamp (BagWriter.record): log times are sim time,
+the same on every rerun, whatever order the messages arrived in."""
+from __future__ import annotations
+
+from rosbags.highlevel import AnyReader
+
+from deprover_sim.recording.bag import TOPICS, BagWriter, cdr_stamp_ns, project_typestore, stamped_first
+
+STORE = project_typestore()
+
+
+def _serialize(msgtype: str, **fields) -> bytes:
+    from rosbags.typesys.stores.ros2_jazzy import builtin_interfaces__msg__Time as Time
+    from rosbags.typesys.stores.ros2_jazzy import std_msgs__msg__Header as Header
+    if msgtype == 'rosgraph_msgs/msg/Clock':
+        msg = STORE.types[msgtype](clock=Time(sec=fields['sec'], nanosec=fields['nsec']))
+    elif msgtype == 'sensor_msgs/msg/Temperature':
+        msg = STORE.types[msgtype](header=Header(stamp=Time(sec=fields['sec'], nanosec=fields['nsec']), frame_id='b'),
+                                   temperature=30.0, variance=0.0)
+    else:
+        raise KeyError(msgtype)
+    return bytes(STORE.serialize_cdr(msg, msgtype))
+
+
+def test_every_icd_type_with_a_header_or_time_first_is_stamped_and_the_action_parts_are_not():
+    stamped = {topic for topic, (msgtype, _) in TOPICS.items() if stamped_first(STORE, msgtype)}
+    assert {'/clock', '/imu', '/joint_states', '/temperature', '/contact_switches', '/sun_sensor',
+            '/truth/rover_state', '/attitude', '/deployment_cmd', '/motor/pwm', '/controller/state',
+            '/events', '/diagnostics'} <= stamped
+    assert '/hop/_action/feedback' not in stamped and '/hop/_action/status' not in stamped
+
+
+def test_the_leading_stamp_is_read_from_the_cdr_bytes():
+    data = _serialize('sensor_msgs/msg/Temperature', sec=3, nsec=250_000_000)
+    assert cdr_stamp_ns(data) == 3_250_000_000
+    assert cdr_stamp_ns(_serialize('rosgraph_msgs/msg/Clock', sec=7200, nsec=20)) == 7_200_000_000_020
+
+
+def test_messages_are_logged_at_their_stamps_in_any_arrival_order(tmp_path):
+    topics = {'/temperature': TOPICS['/temperature'], '/clock': TOPICS['/clock'],
+              '/hop/_action/status': TOPICS['/hop/_action/status']}
+    status = STORE.types['action_msgs/msg/GoalStatusArray'](status_list=[])
+    status_cdr = bytes(STORE.serialize_cdr(status, 'action_msgs/msg/GoalStatusArray'))
+    bag = BagWriter(tmp_path / 'bag', topics, STORE)
+    arrivals = [('/temperature', _serialize('sensor_msgs/msg/Temperature', sec=2, nsec=0)),
+                ('/clock', _serialize('rosgraph_msgs/msg/Clock', sec=1, nsec=500)),    # late: an older stamp
+                ('/hop/_action/status', status_cdr),                                  # no stamp: the latest seen
+                ('/clock', _serialize('rosgraph_msgs/msg/Clock', sec=5, nsec=0))]
+    for topic, data in arrivals:
+        bag.record(topic, data)
+    bag.close()
+    with AnyReader([tmp_path / 'bag']) as reader:
+        logged = sorted((t, c.topic) for c, t, _ in reader.messages())
+    assert logged == [(1_000_000_500, '/clock'), (2_000_000_000, '/hop/_action/status'),
+                      (2_000_000_000, '/temperature'), (5_000_000_000, '/clock')]
