@@ -84,7 +84,10 @@ def test_bag_has_every_topic_with_complete_metadata(mission):
     ns = [s.sec * 1_000_000_000 + s.nanosec for s in stamps]
     due = sum(sample_due(p, t, 100_000_000) for p, t in zip([None] + ns[:-1], ns))
     assert counts['/sun_sensor'] == due
-    assert counts['/hop/_action/feedback'] > 100
+    # Hop feedback at each state change and at least once a sim second of the hop (~80 s here),
+    # not at every tick
+    feedback = counts['/hop/_action/feedback']
+    assert 60 <= feedback < ticks / 5, f'{feedback} feedback messages over {ticks} ticks'
 
 
 def test_analyze_of_the_bag_equals_the_mission_summary(mission):

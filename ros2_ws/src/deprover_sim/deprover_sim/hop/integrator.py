@@ -87,7 +87,9 @@ def integrate(rhs: Rhs, t0: float, y0: np.ndarray, t_end: float, tol: Tolerances
     retries = 0
     while t < t_end:
         h_full = min(h, tol.h_max_s)
-        h = min(h_full, t_end - t)
+        # a step that would leave a sliver (< h_min or 1 ppm of the step) lands on t_end exactly
+        to_end = h_full * (1.0 + 1e-6) + tol.h_min_s >= t_end - t
+        h = t_end - t if to_end else h_full
         if h < tol.h_min_s:
             raise SimulationError(f'step size collapsed to {h:.3g} s at t = {t:.6g} s')
         ks[0] = k1
@@ -120,7 +122,7 @@ def integrate(rhs: Rhs, t0: float, y0: np.ndarray, t_end: float, tol: Tolerances
                     continue
         retries = 0
         stats.steps += 1
-        t += h
+        t = t_end if to_end else t + h
         y = y_new
         k1 = ks[6].copy()
         if on_step is not None:
