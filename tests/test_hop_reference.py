@@ -484,3 +484,18 @@ def test_integrator_locates_the_first_of_two_events_in_one_step():
                     lambda t, y: np.array([y[0]]), lambda t, y, trig: ('stop', y))
     assert res.reason == 'stop'
     assert abs(res.t - math.pi / 2) < tol.event_tol_s, f'event at {res.t!r}, crossing at {math.pi / 2!r}'
+
+
+def test_integrator_lands_on_the_end_time_and_proposes_the_next_step():
+    # The plant starts each tick with the step the error control proposed at the end of the
+    # last one (StepResult.h_next_s). A first step 3e-14 s short of the tick end used to leave a
+    # sliver below h_min ("step size collapsed", a plant crash in a mission); the step lands on
+    # t_end exactly instead. And the proposal is the unclipped step, not the clipped last one.
+    tol = Tolerances(rtol=1e-6, atol=1e-9, h_max_s=0.05)
+    t0, t1 = 85.12, 85.14
+    res = integrate(lambda t, y: -y, t0, np.ones(1), t1, tol, h0=(t1 - t0) - 2.84e-14)
+    assert res.t == t1 and res.reason == 'end'
+    assert res.y[0] == pytest.approx(math.exp(-(t1 - t0)), rel=1e-9)
+    res = integrate(lambda t, y: np.zeros(1), 0.0, np.zeros(1), 0.0101, tol, h0=0.01)
+    assert res.t == 0.0101
+    assert res.h_next_s == pytest.approx(0.05), 'y\' = 0: the step grows to h_max, not to the 0.1 ms sliver'

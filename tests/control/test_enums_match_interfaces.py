@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from deprover_control.enums import (ControllerStateId, EventCode, HopMode, HopStart, MotorMode, Opcode, Phase,
-                                    Severity, Status)
+                                    RestingAttitude, Severity, Status)
 
 MSGS = Path(__file__).resolve().parents[2] / 'ros2_ws' / 'src' / 'deprover_msgs'
 CONSTANT = re.compile(r'^\s*u?int\d+\s+([A-Z][A-Z0-9_]*)\s*=\s*(\d+)', re.M)
@@ -31,6 +31,7 @@ CASES = [
     (HopMode, 'action/Hop.action', 0, 'MODE_'),
     (HopStart, 'action/Hop.action', 0, 'START_'),
     (Phase, 'msg/AttitudeEstimate.msg', 0, 'PHASE_'),
+    (RestingAttitude, 'msg/AttitudeEstimate.msg', 0, 'RESTING_'),
     (Phase, 'msg/RoverState.msg', 0, 'PHASE_'),
 ]
 

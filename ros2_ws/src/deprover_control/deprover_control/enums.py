@@ -10,6 +10,7 @@ constants by tests/control/test_enums_match_interfaces.py).
 | MotorMode | DeploymentCommand.msg MODE_* |
 | HopMode, HopStart | Hop.action goal MODE_*, START_* |
 | Phase | AttitudeEstimate.msg and RoverState.msg PHASE_* |
+| RestingAttitude | AttitudeEstimate.msg RESTING_* |
 """
 from __future__ import annotations
 
@@ -110,3 +111,15 @@ class Phase(IntEnum):
 
     ON_GROUND = 0
     IN_FLIGHT = 1
+
+
+class RestingAttitude(IntEnum):
+    """Which face of the closed rover lies on the ground (estimated from the accelerometer and
+    the contact switches, never from truth). Faces in B's frame: the bottom of B; the top of A;
+    the +X face (the hinge edge runs along it); the -X face."""
+
+    UNKNOWN = 0         # moving, in flight, or the sensors disagree
+    UPRIGHT = 1         # B's bottom down: the lid on top (deploy A swings the lid)
+    UPSIDE_DOWN = 2     # A's top down: B on top (deploy B swings the main body)
+    HINGE_SIDE = 3      # the +X face down (the hinge edge on the ground)
+    FAR_SIDE = 4        # the -X face down (the hinge edge on top)

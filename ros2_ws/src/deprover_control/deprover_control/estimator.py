@@ -18,7 +18,13 @@ rotated to the world with the estimated attitude and integrated with gravity add
 v_B += (R(theta) f + g) dt, reset to zero while the rover is still. At lift-off the system
 centre-of-mass velocity follows from the hinge kinematics (encoder):
 v_com = v_B + m_A / M (v_A - v_B), v_A - v_B = omega_B perp(u_B) - omega_A perp(u_A).
-Time to landing: ballistic, back to the lift-off height: 2 v_z / g - t_since_liftoff.
+Time to landing (`landing.predict_touchdown_s`): from the lift-off velocity, the centre of mass's
+height above the lowest corner at lift-off and the geometry of the closed rover: with the lid
+closed (|theta| < CLOSED_HINGE_RAD), when its lowest corner, spinning at the estimated rate, meets
+the ground; with the lid open, the earliest touchdown any attitude allows.
+
+Resting attitude (`resting.classify`): once still on the ground for STILL_RESET_S, the face it
+lies on, from the mean specific force of the still samples and the contact switches.
 
 Samples with NaN or outside the sensors' ranges are rejected and counted, never fused.
 """
@@ -31,13 +37,16 @@ import numpy as np
 
 from deprover_control.enums import EventCode, Phase, Severity
 from deprover_control.events import CoreEvent
+from deprover_control.landing import predict_touchdown_s, reach_m
 from deprover_control.params import DEG, check_fields, spec
+from deprover_control.resting import UNKNOWN_REST, RestingEstimate, classify, face_corners
 from deprover_control.rover import RoverDescription
 from deprover_control.units import NS_PER_S
 
 TWO_PI = 2.0 * math.pi
 INITIAL_BIAS_STD_RADPS = 5e-3      # prior std of the gyro bias
 STILL_RESET_S = 0.5                # still this long: the velocity integrator is reset to zero
+CLOSED_HINGE_RAD = math.radians(3.0)   # the lid this near its stop: the rover spins as one body
 
 
 def wrap_pi(a: float) -> float:
@@ -56,6 +65,9 @@ class EstimatorConfig:
     debounce_ticks: int = spec(2, 'ticks with every contact switch open before IN_FLIGHT', lo=1, hi=100)
     still_rate_radps: float = spec(2e-3, 'below this (gyro and hinge) the rover is still', 'rad/s',
                                    lo=0.0, lo_open=True)
+    accel_noise_std: float = spec(2e-5, 'accelerometer white noise (filter model)', 'm/s^2', lo=0.0)
+    rest_tilt_std_rad: float = spec(5.0, 'allowance for the ground tilting a resting face', edge=DEG,
+                                    lo=0.0, hi=45.0, lo_open=True)
     max_gyro_radps: float = spec(30.0, 'gyro samples beyond this are rejected', 'rad/s', lo=0.0, lo_open=True)
     max_accel_mps2: float = spec(50.0, 'accelerometer samples beyond this are rejected', 'm/s^2',
                                  lo=0.0, lo_open=True)
@@ -90,6 +102,7 @@ class Estimate:
     liftoff_vz_mps: float
     time_to_landing_s: float
     rejected_samples: int
+    resting: RestingEstimate = UNKNOWN_REST
     liftoff_event: bool = False
     touchdown_event: bool = False
     events: list[CoreEvent] = field(default_factory=list)
@@ -122,6 +135,11 @@ class AttitudeEstimatorCore:
         self.liftoff_ns: int | None = None
         self.liftoff_v = (math.nan, math.nan)
         self._first_open_ns: int | None = None
+        self.faces = face_corners(cfg.rover)
+        self.still_accel = [0.0, 0.0, 0]          # sum of f_x, f_z and the count while still
+        self.contacts: list[bool] = []
+        self.hinge: tuple[float, float] | None = None
+        self.liftoff_height_m = math.nan       # centre of mass above the lowest corner at lift-off
 
     def step(self, stamp_ns: int, gyro_radps: float, accel_b: tuple[float, float], contacts: list[bool] | None,
              hinge: tuple[float, float] | None, sun: tuple[float, bool] | None = None) -> Estimate:
@@ -146,11 +164,15 @@ class AttitudeEstimatorCore:
                 self._update_sun(sun[0])
             else:
                 self.rejected += 1
+        if hinge is not None:
+            self.hinge = hinge
         liftoff, touchdown = self._phase(stamp_ns, contacts)
         if imu_ok and dt > 0:
             self._integrate_velocity(dt, accel_b, gyro_radps, hinge)
         if liftoff:
             self.liftoff_v = self._com_velocity(hinge)
+            theta = self.hinge[0] if self.hinge is not None else 0.0
+            self.liftoff_height_m = reach_m(self.cfg.rover, float(self.x[0]), theta)
         est = self._estimate(stamp_ns, liftoff, touchdown)
         if self.rejected > rejected_before:
             est.events.append(CoreEvent.of(
@@ -187,6 +209,7 @@ class AttitudeEstimatorCore:
     def _phase(self, stamp_ns: int, contacts: list[bool] | None) -> tuple[bool, bool]:
         if contacts is None:
             return False, False
+        self.contacts = list(contacts)
         touching = any(contacts)
         if touching:
             self.closed_count += 1
@@ -200,6 +223,7 @@ class AttitudeEstimatorCore:
         if self.phase == Phase.ON_GROUND and self.open_count >= self.cfg.debounce_ticks:
             self.phase = Phase.IN_FLIGHT
             self.liftoff_ns = self._first_open_ns
+            self.still_s, self.still_accel = 0.0, [0.0, 0.0, 0]
             return True, False
         if self.phase == Phase.IN_FLIGHT and self.closed_count >= 1:
             # the switches latch any contact within the tick: one closed tick is a touchdown
@@ -221,8 +245,20 @@ class AttitudeEstimatorCore:
             self.still_s += dt
             if self.still_s > STILL_RESET_S:
                 self.v_b[:] = 0.0
+                self.still_accel[0] += accel_b[0]
+                self.still_accel[1] += accel_b[1]
+                self.still_accel[2] += 1
         else:
             self.still_s = 0.0
+            self.still_accel = [0.0, 0.0, 0]
+
+    def _resting(self) -> RestingEstimate:
+        """The resting class once still on the ground (UNKNOWN otherwise)."""
+        sx, sz, n = self.still_accel
+        if self.phase != Phase.ON_GROUND or n == 0:
+            return UNKNOWN_REST
+        return classify((sx / n, sz / n), n, self.cfg.accel_noise_std, self.cfg.rest_tilt_std_rad,
+                        self.cfg.gravity_mps2, self.contacts, self.faces)
 
     def _com_velocity(self, hinge: tuple[float, float] | None) -> tuple[float, float]:
         """System centre-of-mass velocity from B's velocity and the hinge kinematics [m/s]."""
@@ -244,11 +280,14 @@ class AttitudeEstimatorCore:
         cov = (float(p[0, 0]), float(-p[0, 1]), float(-p[0, 1]), float(p[1, 1] + self.cfg.gyro_noise_std ** 2))
         if self.phase == Phase.IN_FLIGHT and self.liftoff_ns is not None:
             since = (stamp_ns - self.liftoff_ns) / NS_PER_S
-            vz = self.liftoff_v[1]
-            ttl = max(0.0, 2.0 * vz / self.cfg.gravity_mps2 - since) if math.isfinite(vz) and vz > 0 else math.nan
+            closed = self.hinge is not None and abs(self.hinge[0]) < CLOSED_HINGE_RAD
+            t_td = predict_touchdown_s(self.cfg.rover, self.liftoff_height_m, self.liftoff_v[1], since,
+                                       float(self.x[0]), float(self.rate), closed)
+            ttl = max(0.0, t_td - since) if math.isfinite(t_td) else math.nan
         else:
             since, ttl = math.nan, math.nan
         return Estimate(stamp_ns=stamp_ns, attitude_rad=float(self.x[0] % TWO_PI), rate_radps=float(self.rate),
                         covariance=cov, phase=self.phase, time_since_liftoff_s=since,
                         liftoff_vx_mps=self.liftoff_v[0], liftoff_vz_mps=self.liftoff_v[1], time_to_landing_s=ttl,
-                        rejected_samples=self.rejected, liftoff_event=liftoff, touchdown_event=touchdown)
+                        rejected_samples=self.rejected, resting=self._resting(), liftoff_event=liftoff,
+                        touchdown_event=touchdown)

@@ -1,6 +1,11 @@
 # Onboard attitude and flight-phase estimate (from IMU and sun sensor, never from truth).
 uint8 PHASE_ON_GROUND=0
 uint8 PHASE_IN_FLIGHT=1
+uint8 RESTING_UNKNOWN=0
+uint8 RESTING_UPRIGHT=1
+uint8 RESTING_UPSIDE_DOWN=2
+uint8 RESTING_HINGE_SIDE=3
+uint8 RESTING_FAR_SIDE=4
 
 std_msgs/Header header          # stamp = sim time of the estimate
 float64 attitude_rad            # theta_R, rover attitude angle, wrapped to [0, 2 pi) [rad]
@@ -12,3 +17,5 @@ float64 liftoff_vx_mps          # estimated centre-of-mass velocity at lift-off,
 float64 liftoff_vz_mps          # estimated centre-of-mass velocity at lift-off, Z; NaN if unknown [m/s]
 float64 time_to_landing_s       # predicted time until touchdown; NaN if no prediction [s]
 uint32 rejected_samples         # sensor samples rejected as NaN/out of range since start [-]
+uint8 resting_attitude          # RESTING_* above: the face the closed rover rests on (accelerometer + contact switches)
+float64 resting_confidence      # posterior probability of resting_attitude; 0 when not resting [-]

@@ -39,6 +39,7 @@ CONTACT_SWITCH_M = 1e-6   # a corner closes its switch within 1 um of the ground
 MIN_STEP_S, MAX_FIRST_STEP_S = 1e-6, 1e-3   # first trial step of each tick (the integrator adapts)
 THERMAL_SUBSTEP_S = 1.0            # RK4 sub-step of the thermal model at a fixed attitude (error < 1e-9 K)
 RIGID_THERMAL_SUBSTEP_S = 0.02     # attitude sampling of a rigid ballistic stretch (as a 50 Hz tick)
+REST_HORIZON_S = 1.0               # at rest: the accelerations would not reach the rest limits within this
 
 
 @dataclass(frozen=True)
@@ -244,14 +245,20 @@ class PlantCore:
 
     # ---------------------------------------------------------------- fast paths
     def _at_rest(self) -> bool:
-        """Still on the ground: every touching corner sticks, no motion above the rest limits."""
+        """In static equilibrium on the ground: every touching corner sticks, no motion above the
+        rest limits, and no acceleration that would start any within a second (a state held still
+        by the fast path must be one the dynamics would hold still)."""
         y = self.y
         _, _, vx, vz = self.model.com(y)
         if math.hypot(vx, vz) >= REST_SPEED_MPS or abs(y[8]) >= REST_SPIN_RADPS or abs(y[11]) >= REST_SPIN_RADPS:
             return False
         heights = self.model.corner_heights(y)
         touching = [i for i, z in enumerate(heights) if z < 0.0]
-        return bool(touching) and all(self.dyn.modes.mode[i] == ContactMode.STICK for i in touching)
+        if not touching or any(self.dyn.modes.mode[i] != ContactMode.STICK for i in touching):
+            return False
+        acc = self.model.dae_rhs(self.t_s, y, self.dyn.modes, self._torque)[6:12]
+        return (max(abs(acc[0]), abs(acc[1]), abs(acc[3]), abs(acc[4])) < REST_SPEED_MPS / REST_HORIZON_S
+                and max(abs(acc[2]), abs(acc[5])) < REST_SPIN_RADPS / REST_HORIZON_S)
 
     def _rigid_in_flight(self) -> bool:
         """No corner near the ground and the hinge still: one rigid body."""

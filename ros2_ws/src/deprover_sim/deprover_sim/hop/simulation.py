@@ -154,6 +154,23 @@ def initial_state(model: TwoBodyModel, deploy: str) -> np.ndarray:
     return y
 
 
+def resting_state(model: TwoBodyModel, pitch_rad: float) -> np.ndarray:
+    """The closed rover with B at pitch phi_B = pitch_rad, its lowest corners just touching the
+    ground (sunk 1 um), at rest: a start for a face other than B's bottom or A's top (let the
+    contact settle before using it)."""
+    g = model.geometry
+    c, s = math.cos(pitch_rad), math.sin(pitch_rad)
+    lift = 0.5 * (g.height_a_m + g.height_b_m)
+    y = np.zeros(20)
+    y[2] = y[5] = pitch_rad
+    y[3], y[4] = 0.0, 0.0
+    y[0], y[1] = -s * lift, c * lift
+    low = min(model.corner_heights(y))
+    y[1] -= low + 1e-6
+    y[4] -= low + 1e-6
+    return y
+
+
 class HopSimulation:
     """Runs the phases of one hop on the contact dynamics (DAE or reduced)."""
 
