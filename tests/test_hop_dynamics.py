@@ -274,7 +274,7 @@ def test_experiment_command_reports_measured_simulated_and_ratio():
     for model in e['models'].values():
         sim, ratio = model['simulated'], model['ratio_sim_over_experiment']
         assert ratio['vhz_mps'] == pytest.approx(sim['vhz_mps'] / 131e-3, rel=1e-9)
-    assert set(e['models']) == {'dc', 'dc-lossy', 'torque'}
+    assert set(e['models']) == {'dc', 'dc-lossy', 'torque', 'calibrated'}
 
 
 def test_bench_json_reports_the_hop_figures():

@@ -76,3 +76,18 @@ def test_the_prediction_is_consistent_as_the_flight_goes_on():
 @pytest.mark.parametrize('vz, z0', [(0.0, HALF), (-0.01, HALF), (math.nan, HALF), (0.02, math.nan)])
 def test_no_upward_flight_no_prediction(vz, z0):
     assert math.isnan(predict_touchdown_s(ROVER, z0, vz, 0.0, 0.0, 0.0, closed=True))
+
+
+def test_an_open_lid_reaching_out_farther_makes_the_earliest_touchdown_earlier():
+    vz = 0.02
+    closed_early = predict_touchdown_s(ROVER, HALF, vz, 0.0, 0.0, 0.0, closed=False, theta=0.0)
+    open_early = predict_touchdown_s(ROVER, HALF, vz, 0.0, 0.0, 0.0, closed=False, theta=math.pi)
+    reach_open = max(math.hypot(x, z) for x, z in corners_about_com(ROVER, 0.0, math.pi))
+    assert reach_open > closed_radii_m(ROVER)[1]
+    assert open_early == pytest.approx((vz + math.sqrt(vz * vz + 2 * G * (HALF - reach_open))) / G, rel=1e-12)
+    assert open_early < closed_early
+
+
+def test_a_flight_too_low_to_clear_the_open_lid_may_touch_down_at_once():
+    # 2 mm/s: the centre of mass rises 2 mm, less than the open lid reaches beyond the closed radius
+    assert predict_touchdown_s(ROVER, HALF, 0.002, 0.3, 0.0, 0.0, closed=False, theta=math.pi) == 0.3

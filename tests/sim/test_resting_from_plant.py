@@ -49,3 +49,17 @@ def test_no_resting_class_in_flight_or_while_moving():
     out = est.step(TICK_NS, 0.5, plant.imu()[1], [False] * 8, (0.0, 0.0))
     out = est.step(2 * TICK_NS, 0.5, plant.imu()[1], [False] * 8, (0.0, 0.0))
     assert out.phase == Phase.IN_FLIGHT and out.resting.attitude == R.UNKNOWN
+
+
+def test_the_at_rest_path_holds_only_a_static_equilibrium():
+    # started 1 um too deep, the springs push the rover up at 0.017 m/s^2: that is not rest, and
+    # the plant integrates it (it used to hold it, and the accelerometer read 20 g_asteroid for
+    # ever); once the contact has settled the rest path takes over, the sensors reading 1 g
+    plant = _plant_on_face(0.0)
+    plant.step(0.0, False, TICK_NS)
+    assert plant.path_counts['rest'] == 0
+    for _ in range(100):
+        plant.step(0.0, False, TICK_NS)
+    assert plant.path_counts['rest'] > 50
+    fx, fz = plant.truth.accel_b_world
+    assert math.hypot(fx, fz + plant.cfg.gravity_mps2) == pytest.approx(plant.cfg.gravity_mps2, rel=1e-3)

@@ -281,8 +281,9 @@ class AttitudeEstimatorCore:
         if self.phase == Phase.IN_FLIGHT and self.liftoff_ns is not None:
             since = (stamp_ns - self.liftoff_ns) / NS_PER_S
             closed = self.hinge is not None and abs(self.hinge[0]) < CLOSED_HINGE_RAD
+            theta = self.hinge[0] if self.hinge is not None else 0.0
             t_td = predict_touchdown_s(self.cfg.rover, self.liftoff_height_m, self.liftoff_v[1], since,
-                                       float(self.x[0]), float(self.rate), closed)
+                                       float(self.x[0]), float(self.rate), closed, theta)
             ttl = max(0.0, t_td - since) if math.isfinite(t_td) else math.nan
         else:
             since, ttl = math.nan, math.nan

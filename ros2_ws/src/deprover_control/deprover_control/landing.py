@@ -10,8 +10,9 @@ omega (t - t_now). reach lies between the closed rover's inscribed and circumscr
 those two heights; the root is found in that bracket.
 
 While the lid is open the spin changes as soon as it closes, so the prediction is the earliest
-touchdown any attitude allows (the parabola down to the circumscribed radius): closing before
-it is closing in time.
+touchdown any attitude allows: the parabola down to the larger of the closed rover's
+circumscribed radius and the open shape's (the lid reaching out farther). Closing before it is
+closing in time.
 """
 from __future__ import annotations
 
@@ -73,14 +74,16 @@ def _parabola_down_to(height: float, z0: float, vz: float, g: float) -> float:
 
 
 def predict_touchdown_s(rover: RoverDescription, z0: float, vz: float, since_s: float, phi_now: float,
-                        omega: float, closed: bool) -> float:
+                        omega: float, closed: bool, theta: float = 0.0) -> float:
     """Time since lift-off of the touchdown [s]: the closed rover spinning at omega from phi_now
-    now (`closed`), or the earliest one any attitude allows (not `closed`). NaN when the inputs
-    give no flight (v_z <= 0 or g <= 0)."""
+    now (`closed`), or the earliest one any attitude allows with the lid at theta or closed (not
+    `closed`). NaN when the inputs give no flight (v_z <= 0 or g <= 0)."""
     g = rover.gravity_mps2
     if not (math.isfinite(z0) and math.isfinite(vz)) or vz <= 0.0 or g <= 0.0:
         return math.nan
     near, far = closed_radii_m(rover)
+    if not closed and math.isfinite(theta):
+        far = max(far, max(math.hypot(x, z) for x, z in corners_about_com(rover, 0.0, theta)))
     t_early = _parabola_down_to(far, z0, vz, g)
     t_late = _parabola_down_to(near, z0, vz, g)
     if not math.isfinite(t_late):

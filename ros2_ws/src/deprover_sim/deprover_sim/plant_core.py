@@ -256,9 +256,13 @@ class PlantCore:
         touching = [i for i, z in enumerate(heights) if z < 0.0]
         if not touching or any(self.dyn.modes.mode[i] != ContactMode.STICK for i in touching):
             return False
-        acc = self.model.dae_rhs(self.t_s, y, self.dyn.modes, self._torque)[6:12]
-        return (max(abs(acc[0]), abs(acc[1]), abs(acc[3]), abs(acc[4])) < REST_SPEED_MPS / REST_HORIZON_S
-                and max(abs(acc[2]), abs(acc[5])) < REST_SPIN_RADPS / REST_HORIZON_S)
+        # the net external load: the centre of mass's acceleration and the inertia-weighted spin
+        # acceleration (internal hinge and stop forces, stiff and jittering at 1e-9 rad, cancel)
+        a = self.model.dae_rhs(self.t_s, y, self.dyn.modes, self._torque)[6:12]
+        m = self.model
+        a_com = ((m.ma * a[0] + m.mb * a[3]) / (m.ma + m.mb), (m.ma * a[1] + m.mb * a[4]) / (m.ma + m.mb))
+        spin = (m.ja * a[2] + m.jb * a[5]) / (m.ja + m.jb)
+        return math.hypot(*a_com) < REST_SPEED_MPS / REST_HORIZON_S and abs(spin) < REST_SPIN_RADPS / REST_HORIZON_S
 
     def _rigid_in_flight(self) -> bool:
         """No corner near the ground and the hinge still: one rigid body."""

@@ -80,14 +80,19 @@ def _relay_main(index: int, domain_id: int) -> None:
     from deprover_control.nodes.common import COMMAND_QOS, make_executor, spin_forever
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     rclpy.init(args=[], domain_id=domain_id)
+    from rclpy.executors import ExternalShutdownException
     node = Node(f'ring_{index}')
     pub = node.create_publisher(UInt64, f'/ring/n{(index + 1) % 4}', COMMAND_QOS)
-    node.create_subscription(UInt64, f'/ring/n{index}', lambda m: pub.publish(UInt64(data=m.data + 1)), COMMAND_QOS)
+
+    def relay(msg) -> None:
+        if rclpy.ok():                   # not while Ctrl-C is shutting the context down
+            pub.publish(UInt64(data=msg.data + 1))
+    node.create_subscription(UInt64, f'/ring/n{index}', relay, COMMAND_QOS)
     ex = make_executor()
     ex.add_node(node)
     try:
         spin_forever(ex)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, ExternalShutdownException):
         pass
 
 

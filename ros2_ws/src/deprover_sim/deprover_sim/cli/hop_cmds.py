@@ -158,27 +158,53 @@ def register_experiment(sub) -> None:
     p = sub.add_parser('experiment', help='the drop-tower experiments 1-3 (Tables 3-5, Fig. 19-21)')
     p.add_argument('which', nargs='?', default='all', choices=('1', '2', '3', 'all'))
     p.add_argument('--workers', type=int, default=None)
+    p.add_argument('--angle-weight', type=float, default=1.0, metavar='W',
+                   help='weight of the hop angles in the calibration fit to experiments 2-3, in [0, 10] '
+                        '(1: each angle weighted by its error from 5 %% velocity errors; 0: speeds only)')
     p.add_argument('--json', action='store_true')
     p.add_argument('--plot', metavar='FILE.png', help='travel distance against time (Fig. 19-21)')
     p.set_defaults(func=cmd_experiment)
 
 
+def _calibration_lines(cal: dict) -> list[str]:
+    """The fitted drive and how well it does, for the text output."""
+    res = ', '.join(f"exp {n} {v:+.1%}" for n, v in cal['residuals'].items())
+    ang = ', '.join(f"exp {n} {v:+.1f}" for n, v in cal['hop_angle_error_deg'].items())
+    ratio = cal['speed_ratio_3_over_2']
+    return ['calibrated drive (fitted to experiments 2 and 3; experiment 1 is a prediction):',
+            f"  supply voltage      {cal['supply_voltage_v']:.3f} V (data sheet nominal "
+            f"{cal['bounds']['supply_voltage_v'][0]:.2f} V)",
+            f"  servo saturation    {cal['servo_saturation_deg']:.2f} deg error "
+            f"(kp = {cal['servo_kp_per_rad']:.3f}/rad)",
+            f"  speed residuals     {res}",
+            f"  prediction, exp {cal['predicts']}   {cal['predicted_speed_mps'] * 1e3:.1f} mm/s against "
+            f"{cal['measured_speed_mps'][str(cal['predicts'])] * 1e3:.1f} measured ({cal['prediction_error']:+.1%})",
+            f"  speed ratio 3/2     {ratio['calibrated']:.3f} (measured {ratio['measured']:.3f})",
+            f"  hop angle sim-meas  {ang} deg",
+            f"  fit                 {cal['evaluations']} evaluations from the grid point "
+            f"{cal['grid_start']['supply_voltage_v']:.2f} V, {cal['grid_start']['servo_saturation_deg']:.1f} deg; "
+            f"cost {cal['cost']:.3g} (angle weight {cal['angle_weight']:g})",
+            f"  not explained       {cal['unexplained']}"]
+
+
 def cmd_experiment(args: argparse.Namespace) -> int:
     from deprover_sim.hop import studies
+    check_range('angle_weight', args.angle_weight, *studies.ANGLE_WEIGHT_RANGE, lo_open=False, hi_open=False)
     numbers = [1, 2, 3] if args.which == 'all' else [int(args.which)]
-    res = studies.run_experiments(numbers, args.workers)
+    res = studies.run_experiments(numbers, args.workers, angle_weight=args.angle_weight)
     lines = ['drop-tower experiments at 1e-3 G (prototype of Table 3, commands of Table 4)',
-             f"{'exp':>3} {'model':>9} {'angle [deg]':>16} {'v_hx [mm/s]':>18} {'v_hz [mm/s]':>18}",
-             f"{'':>3} {'':>9} {'sim/meas (ratio)':>16} {'sim/meas (ratio)':>18} {'sim/meas (ratio)':>18}"]
+             f"{'exp':>3} {'model':>10} {'angle [deg]':>16} {'v_hx [mm/s]':>18} {'v_hz [mm/s]':>18}",
+             f"{'':>3} {'':>10} {'sim/meas (ratio)':>16} {'sim/meas (ratio)':>18} {'sim/meas (ratio)':>18}"]
     for e in res['experiments']:
         m = e['measured']
         for name, model in e['models'].items():
             s, r = model['simulated'], model['ratio_sim_over_experiment']
             cell = lambda k, sc: f"{_fmt(s[k], '', sc, 3)}/{m[k] * sc:.3g} ({_fmt(r[k], '', 1, 2)})"  # noqa: E731
-            lines.append(f"{e['experiment']:>3} {name:>9} {cell('hop_angle_deg', 1):>16} {cell('vhx_mps', 1e3):>18} "
+            lines.append(f"{e['experiment']:>3} {name:>10} {cell('hop_angle_deg', 1):>16} {cell('vhx_mps', 1e3):>18} "
                          f"{cell('vhz_mps', 1e3):>18}")
     lines.append('motor models:')
     lines += [f'  {k}: {v}' for k, v in res['motor_models'].items()]
+    lines += _calibration_lines(res['calibration'])
     if args.plot:
         from deprover_sim.hop.plots import plot_experiments
         plot_experiments(res, args.plot)

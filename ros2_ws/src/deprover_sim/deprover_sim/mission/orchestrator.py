@@ -476,8 +476,9 @@ def run(config: Path | None, out: Path | None, hops: int | None, duration: float
     cfg.realtime = cfg.realtime or realtime
     cfg.composed = cfg.composed or composed
     out = Path(out) if out else Path(os.environ.get('DEPROVER_ROOT', '.')) / 'out' / time.strftime('mission-%Y%m%d-%H%M%S')
-    print(f'[mission] {cfg.name}: {cfg.hops} hops of {cfg.hop_torque_nm:g} N m, up to {cfg.duration_s:g} s of sim '
-          f'time, {"real time" if cfg.realtime else "lockstep"}{", composed" if cfg.composed else ""}; output {out}',
+    hops = len(cfg.schedule) if cfg.schedule else cfg.hops
+    print(f'[mission] {cfg.name}: {hops} hops (default torque {cfg.hop_torque_nm:g} N m), up to {cfg.duration_s:g} s '
+          f'of sim time, {"real time" if cfg.realtime else "lockstep"}{", composed" if cfg.composed else ""}; output {out}',
           flush=True)
     code, _ = Mission(cfg, out, printer=lambda s: print(s, flush=True)).run()
     return code

@@ -218,7 +218,8 @@ class PlantNode(Node):
         tr = self.core.truth
         return {'sim_time_s': f'{self.core.t_ns / NS_PER_S:.3f}', 'missed_ticks': str(self.missed),
                 'com_x_m': f'{tr.com[0]:.6f}', 'temperature_c': f'{celsius(tr.temperature_k):.3f}',
-                'finished': str(self.finished).lower()}
+                'finished': str(self.finished).lower(),
+                'steps_rest_ballistic_dae': '/'.join(str(v) for v in self.core.path_counts.values())}
 
     def truth_msg(self) -> RoverState:
         tr = self.core.truth
