@@ -47,6 +47,11 @@ def test_short_mission_runs_through_the_orchestrator(mission):
     assert (out / 'bag' / 'metadata.yaml').exists()
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['hops_completed'] == 1 and summary['hops'][0]['landed_closed']
+    assert summary['landings_open'] == 0
+    # the estimator's resting class before the hop (sensors only) agrees with the truth
+    first = summary['hops'][0]
+    assert first['resting_attitude_before'] == first['resting_attitude_truth'] == 'UPRIGHT'
+    assert first['resting_confidence_before'] > 0.9 and first['manoeuvre'] == 'deploy_A'
     assert 0.02 < summary['hops'][0]['speed_mps'] < 0.026
     for name in ('temperature', 'trajectory_xz', 'angles', 'velocity', 'ground_force'):
         assert (out / 'plots' / f'{name}.png').stat().st_size > 10_000
@@ -242,3 +247,42 @@ def test_an_unclosed_bag_is_salvaged_up_to_its_last_flushed_chunk(tmp_path, miss
     run = subprocess.run([CLI, 'analyze', str(bag), '--json'], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr
     assert json.loads(run.stdout)['message_counts']['/imu'] > 500
+
+
+def test_a_three_hop_traverse_reaches_its_target_and_reports_each_hop(tmp_path):
+    # deterministic sequence from the default start: deploy A (+73 mm), a hinge-side swing
+    # (-11 mm), deploy B (-0.91 m): x = -1.195 m after 3 hops, within 0.1 m of -1.2 m
+    cfg = _write(tmp_path, {'mission': {'name': 'traverse', 'node_overrides': {'plant': {'truth_rate_hz': 10.0}}}})
+    out = tmp_path / 'out'
+    run = subprocess.run([CLI, 'mission', '--config', str(cfg), '--target-x', '-1.2', '--max-hops', '3', '--seed', '1',
+                          '--composed', '--out', str(out)], capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-2000:]
+    assert 'target x = -1.2 m reached after 3 hops' in run.stdout
+    s = json.loads((out / 'summary.json').read_text())
+    assert s['reached_target'] is True and s['target_x_m'] == -1.2
+    assert abs(s['final_x_m'] + 1.2) <= 0.1 and s['landings_open'] == 0
+    faces = [h['resting_attitude_before'] for h in s['hops']]
+    assert faces == [h['resting_attitude_truth'] for h in s['hops']] == ['UPRIGHT', 'HINGE_SIDE', 'UPSIDE_DOWN']
+    assert [h['manoeuvre'] for h in s['hops']] == ['deploy_A', 'side_swing', 'deploy_B']
+    assert s['hops'][2]['useful'] > 0.8, 'the deploy B hop gained most of the way'
+    assert sum(h['useful'] for h in s['hops']) == pytest.approx(1.2 - abs(s['final_x_m'] + 1.2), abs=1e-9)
+    params = yaml.safe_load((out / 'params.yaml').read_text())
+    assert params['plant']['ros__parameters']['seed'] == 1
+
+
+def test_a_traverse_that_runs_out_of_hops_fails_and_says_where_it_got(tmp_path):
+    cfg = _write(tmp_path, {'mission': {'name': 'short-traverse', 'node_overrides': {'plant': {'truth_rate_hz': 10.0}}}})
+    run = subprocess.run([CLI, 'mission', '--config', str(cfg), '--target-x', '5', '--max-hops', '1', '--composed',
+                          '--out', str(tmp_path / 'out')], capture_output=True, text=True, timeout=600)
+    assert run.returncode == 1
+    assert 'target x = 5 m not reached in 1 hops (x = +0.0' in run.stdout
+    s = json.loads((tmp_path / 'out' / 'summary.json').read_text())
+    assert s['reached_target'] is False and s['exit_code'] == 1
+
+
+@pytest.mark.parametrize('args, field', [(['--target-x', 'nan'], '--target-x'), (['--target-x', '1e9'], '--target-x'),
+                                         (['--max-hops', '0'], '--max-hops'), (['--seed', '-5'], '--seed')])
+def test_bad_traverse_flags_are_one_line_naming_the_flag(args, field, tmp_path):
+    run = subprocess.run([CLI, 'mission', *args, '--out', str(tmp_path / 'out')], capture_output=True, text=True,
+                         timeout=60)
+    assert run.returncode == 2 and field in run.stderr and 'Traceback' not in run.stderr, run.stderr

@@ -847,3 +847,42 @@ def test_in_flight_the_motor_is_off_only_while_the_lid_is_settled_on_its_target(
     assert r.flight(FACING_SPACE, hinge_rad=math.pi, hinge_rate_radps=0.0).command.mode == MotorMode.OFF
     out = r.flight(FACING_SPACE, hinge_rad=math.pi - 2 * CFG.lid_settled_rad, hinge_rate_radps=0.0)
     assert (out.command.mode, out.command.target) == (MotorMode.POSITION, math.pi)     # drifted: drive back
+
+
+# ---------------------------------------------------------------------- the resting attitude gates a hop
+def _queue_when_settled(r: Rover) -> None:
+    ok, why = r.core.request_hop(HopMode.TORQUE, HOP_TORQUE_NM, 0.0, int(HopStart.WHEN_SETTLED))
+    assert ok, why
+
+
+def test_a_due_hop_waits_for_the_resting_attitude_then_starts_with_it():
+    from deprover_control.enums import RestingAttitude
+    r = Rover()
+    r.ground(resting=RestingAttitude.UNKNOWN)
+    _queue_when_settled(r)
+    for _ in range(10):
+        assert r.ground(resting=RestingAttitude.UNKNOWN).state == S.CLOSED, 'no manoeuvre without knowing the face'
+    out = r.ground(resting=RestingAttitude.UPSIDE_DOWN, resting_confidence=0.97)
+    assert out.state == S.HOP
+    started = [e for e in r.events if e.code == EventCode.HOP_STARTED]
+    assert started and started[0].value('resting_attitude') == RestingAttitude.UPSIDE_DOWN
+    assert started[0].value('resting_confidence') == pytest.approx(0.97)
+    assert 'deploy_B' in started[0].text
+
+
+def test_a_face_that_stays_unknown_starts_the_hop_after_resting_wait_s():
+    from deprover_control.enums import RestingAttitude
+    r = Rover()
+    r.ground(resting=RestingAttitude.UNKNOWN)
+    _queue_when_settled(r)
+    wait_ticks = seconds_to_ns(CFG.resting_wait_s) // TICK_NS
+    states = [r.ground(resting=RestingAttitude.UNKNOWN).state for _ in range(wait_ticks)]
+    # ready since the first ground tick (before the goal came): the wait counts from there
+    assert states[-2] == S.CLOSED and states[-1] == S.HOP, 'starts at the tick resting_wait_s after it was ready'
+
+
+def test_without_a_resting_estimate_a_due_hop_starts_at_once():
+    r = Rover()
+    r.ground()
+    _queue_when_settled(r)
+    assert r.ground().state == S.HOP

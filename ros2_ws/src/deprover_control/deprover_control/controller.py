@@ -19,9 +19,10 @@ import math
 from dataclasses import dataclass, field
 
 from deprover_control.enums import ControllerStateId as S
-from deprover_control.enums import EventCode, HopMode, HopStart, MotorMode, Opcode, Phase, Severity, Status
+from deprover_control.enums import EventCode, HopMode, HopStart, MotorMode, Opcode, Phase, RestingAttitude, Severity, Status
 from deprover_control.events import CoreEvent
 from deprover_control.params import DEG, DEGC, DELTA_DEGC, ConfigError, check_fields, spec
+from deprover_control.resting import MANOEUVRE_BY_FACE
 from deprover_control.rover import RoverDescription
 from deprover_control.thermal_law import LawConfig, decide, switch_distance
 from deprover_control.units import NS_PER_S, celsius, seconds_to_ns
@@ -56,6 +57,8 @@ class ControllerConfig:
     attitude_stale_s: float = spec(0.5, 'attitude estimate older than this: SAFE', 's', lo=0.0, lo_open=True)
     temperature_stale_s: float = spec(5.0, 'temperature older than this: SAFE', 's', lo=0.0, lo_open=True)
     max_hop_torque_nm: float = spec(0.1, 'largest hop torque a goal may ask for', 'N m', lo=0.0, lo_open=True)
+    resting_wait_s: float = spec(30.0, 'a due hop waits this long on the ground for the resting attitude to be '
+                                       'known, then starts anyway', 's', lo=0.0, hi=3600.0)
     speed_per_sqrt_torque: float = spec(0.724, 'hop speed model v = c sqrt(T) (scripts/deprover sweep torque)',
                                         'm/s/sqrt(N m)', lo=0.0, lo_open=True)
     close_margin_s: float = spec(8.0, 'close the lid this long before the predicted landing', 's',
@@ -125,6 +128,8 @@ class Inputs:
     liftoff_v: tuple[float, float] = (math.nan, math.nan)
     hinge_rad: float | None = None
     hinge_rate_radps: float | None = None
+    resting: RestingAttitude | None = None      # None: no resting estimate (a hop does not wait for one)
+    resting_confidence: float = 0.0
 
 
 @dataclass
@@ -219,6 +224,9 @@ class ThermalControllerCore:
         self._pending_events: list[CoreEvent] = []
         self._pending_hop: HopOutcome | None = None
         self.queue: list[HopGoal] = []           # accepted goals not started yet, in order
+        self.resting: RestingAttitude | None = None
+        self.resting_confidence = 0.0
+        self.ready_since_ns: int | None = None    # CLOSED on the ground since: the resting wait
         self.active: object | None = None       # key of the goal being flown
         self._started: object | None = None
         self._finished: object | None = None
@@ -339,7 +347,14 @@ class ThermalControllerCore:
         return True, 'accepted'
 
     def _ready(self) -> bool:
-        return self.state == S.CLOSED and self.phase == Phase.ON_GROUND
+        """CLOSED on the ground, and the resting attitude known (the manoeuvre depends on it), or
+        waited for resting_wait_s."""
+        if self.state != S.CLOSED or self.phase != Phase.ON_GROUND:
+            return False
+        if self.resting is None or self.resting != RestingAttitude.UNKNOWN:
+            return True
+        since = self.ready_since_ns if self.ready_since_ns is not None else self.now_ns
+        return self.now_ns - since >= seconds_to_ns(self.cfg.resting_wait_s)
 
     def _start_due_goal(self) -> None:
         """Start the head of the queue if it is due and the rover is ready."""
@@ -355,8 +370,12 @@ class ThermalControllerCore:
         self.hop_start_ns = self.now_ns
         self.liftoff_ns = self.touchdown_ns = None
         self.liftoff_v = (math.nan, math.nan)
-        self._event(Severity.ACTIVITY_HI, EventCode.HOP_STARTED, f'hop started: {head.torque_nm:.4g} N m',
-                    queue_position=0, torque_nm=head.torque_nm)
+        face = self.resting if self.resting is not None else RestingAttitude.UNKNOWN
+        self._event(Severity.ACTIVITY_HI, EventCode.HOP_STARTED,
+                    f'hop started: {head.torque_nm:.4g} N m, resting {face.name} '
+                    f'({self.resting_confidence:.2f}): {MANOEUVRE_BY_FACE[face]}',
+                    queue_position=0, torque_nm=head.torque_nm, resting_attitude=int(face),
+                    resting_confidence=self.resting_confidence)
         self._go(S.HOP, f'hop goal accepted: {head.torque_nm:.4g} N m')
 
     def _abort_queue(self, why: str) -> None:
@@ -468,6 +487,13 @@ class ThermalControllerCore:
         if x.rate_radps is not None and math.isfinite(x.rate_radps):
             self.last_rate = x.rate_radps
         self.last_ttl_s = x.time_to_landing_s
+        if x.resting is not None:
+            self.resting, self.resting_confidence = x.resting, x.resting_confidence
+        on_ground_closed = self.state == S.CLOSED and x.phase == Phase.ON_GROUND
+        if not on_ground_closed:
+            self.ready_since_ns = None
+        elif self.ready_since_ns is None:
+            self.ready_since_ns = x.stamp_ns
         liftoff, touchdown = self.edges.update(x.phase)
         c = self.cfg
         self._check(self.now_ns)

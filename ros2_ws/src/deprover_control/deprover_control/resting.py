@@ -67,6 +67,19 @@ class RestingEstimate:
 
 UNKNOWN_REST = RestingEstimate(RestingAttitude.UNKNOWN, 0.0, math.nan)
 
+MANOEUVRE_BY_FACE = {RestingAttitude.UNKNOWN: 'unknown', RestingAttitude.UPRIGHT: 'deploy_A',
+                     RestingAttitude.UPSIDE_DOWN: 'deploy_B', RestingAttitude.HINGE_SIDE: 'side_swing',
+                     RestingAttitude.FAR_SIDE: 'side_swing'}
+"""What an opening hinge torque does from each face: the lid swings (deploy A), the main body
+swings (deploy B, A on the ground), or the rover is tipped or thrown off its side."""
+
+
+def nearest_face(pitch_rad: float) -> RestingAttitude:
+    """The face whose resting pitch is nearest to phi_B (for truth-side checks) [rad]."""
+    def err(c: RestingAttitude) -> float:
+        return abs(math.atan2(math.sin(pitch_rad - NOMINAL_PITCH_RAD[c]), math.cos(pitch_rad - NOMINAL_PITCH_RAD[c])))
+    return min(NOMINAL_PITCH_RAD, key=err)
+
 
 def classify(mean_accel_b: tuple[float, float], samples: int, accel_std_mps2: float, tilt_std_rad: float,
              gravity_mps2: float, contacts: list[bool], faces: dict[RestingAttitude, frozenset[int]]

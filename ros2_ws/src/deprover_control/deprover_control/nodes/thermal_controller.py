@@ -23,7 +23,7 @@ from sensor_msgs.msg import JointState, Temperature
 
 from deprover_control.controller import (ControllerConfig, HopGoal, HopOutcome, Inputs, Output,
                                          ThermalControllerCore)
-from deprover_control.enums import ControllerStateId, EventCode, HopStart, MotorMode, Phase, Severity
+from deprover_control.enums import ControllerStateId, EventCode, HopStart, MotorMode, Phase, RestingAttitude, Severity
 from deprover_control.events import CoreEvent, lockstep_timeout
 from deprover_control.nodes.common import (COMMAND_QOS, STATE_QOS, Health, declare, reject_unknown_parameters,
                                            run_node, sensor_qos, to_ns, to_stamp)
@@ -127,6 +127,9 @@ class ThermalControllerNode(Node):
             x.attitude_rad, x.rate_radps, x.phase = est.attitude_rad, est.rate_radps, phase
             x.time_to_landing_s, x.time_since_liftoff_s = est.time_to_landing_s, est.time_since_liftoff_s
             x.liftoff_v = (est.liftoff_vx_mps, est.liftoff_vz_mps)
+            x.resting = (RestingAttitude(est.resting_attitude) if est.resting_attitude in tuple(RestingAttitude)
+                         else RestingAttitude.UNKNOWN)
+            x.resting_confidence = est.resting_confidence
         if joint is not None and joint.position:
             x.hinge_rad = joint.position[0]
             x.hinge_rate_radps = joint.velocity[0] if joint.velocity else None

@@ -216,3 +216,44 @@ def cmd_experiment(args: argparse.Namespace) -> int:
                 model['travel_distance_m'] = [round(d, 7) for d in model['travel_distance_m']]
     emit(res, args.json, lines)
     return 0
+
+
+# ----------------------------------------------------------------------------- manoeuvres
+MANOEUVRE_TORQUE_RANGE_NM = (1e-5, 0.05)
+MANOEUVRE_STOP_RANGE_DEG = (5.0, 180.0)
+
+
+def _float_list(text: str, name: str, lo: float, hi: float, unit: str) -> list[float]:
+    try:
+        values = [float(v) for v in text.split(',') if v.strip()]
+    except ValueError:
+        raise UsageError(f'{name} = {text!r}: expected comma-separated numbers in [{lo:g}, {hi:g}] {unit}') from None
+    if not values or len(values) > 20 or any(not lo <= v <= hi for v in values):
+        raise UsageError(f'{name} = {text!r}: 1 to 20 values, each in [{lo:g}, {hi:g}] {unit}')
+    return values
+
+
+def register_manoeuvres(sub) -> None:
+    p = sub.add_parser('manoeuvres', help='what one lid swing does from each resting face (the traverse table)')
+    p.add_argument('--torques', default='3e-4,1e-3,3e-3', metavar='T1,T2,..',
+                   help='push torques [N m] (3e-4,1e-3,3e-3)')
+    p.add_argument('--stops', default='60,180', metavar='DEG1,..', help='lid angle that ends the push [deg] (60,180)')
+    p.add_argument('--gravity-g', type=float, default=1e-4, help='surface gravity [G] (1e-4)')
+    p.add_argument('--workers', type=int, default=None, help='processes (default: all cores)')
+    p.add_argument('--json', action='store_true')
+    p.set_defaults(func=cmd_manoeuvres)
+
+
+def cmd_manoeuvres(args: argparse.Namespace) -> int:
+    import json
+    from deprover_sim.hop.manoeuvres import manoeuvre_table, markdown
+    torques = _float_list(args.torques, 'torques', *MANOEUVRE_TORQUE_RANGE_NM, 'N m')
+    stops = _float_list(args.stops, 'stops', *MANOEUVRE_STOP_RANGE_DEG, 'deg')
+    if not 1e-6 <= args.gravity_g <= 1e-2:
+        raise UsageError(f'gravity_g = {args.gravity_g!r} is outside the allowed range [1e-06, 0.01] G')
+    if args.workers is not None and not 1 <= args.workers <= 64:
+        raise UsageError(f'workers = {args.workers} is outside the allowed range [1, 64]')
+    rows = manoeuvre_table(torques, stops, args.gravity_g, args.workers)
+    print(json.dumps({'study': 'manoeuvres', 'gravity_g': args.gravity_g, 'rows': rows}, indent=2, default=float)
+          if args.json else markdown(rows))
+    return 0

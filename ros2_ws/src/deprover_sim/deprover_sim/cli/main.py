@@ -23,6 +23,10 @@ def _register_mission(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--duration', type=float, help='sim-time limit [s] (overrides the YAML)')
     p.add_argument('--realtime', action='store_true', help='pace the plant to the wall clock')
     p.add_argument('--composed', action='store_true', help='every node in one process on one executor')
+    p.add_argument('--target-x', type=float, metavar='M',
+                   help='traverse: hop (each when settled) until within 0.1 m of x = M [m]')
+    p.add_argument('--max-hops', type=int, metavar='N', help='traverse: at most this many hops (20)')
+    p.add_argument('--seed', type=int, metavar='S', help="the plant's sensor-noise seed")
     p.set_defaults(func=_mission)
     p = sub.add_parser('analyze', help='recompute the mission figures from a bag (no ROS runtime)')
     p.add_argument('bag')
@@ -72,7 +76,8 @@ def _replay(args: argparse.Namespace) -> int:
 
 def _mission(args: argparse.Namespace) -> int:
     from deprover_sim.mission.orchestrator import run
-    return run(args.config, args.out, args.hops, args.duration, args.realtime, args.composed)
+    return run(args.config, args.out, args.hops, args.duration, args.realtime, args.composed,
+               args.target_x, args.max_hops, args.seed)
 
 
 def _analyze(args: argparse.Namespace) -> int:
@@ -93,7 +98,7 @@ def _analyze(args: argparse.Namespace) -> int:
 
 def _registrars() -> list[Register]:
     from deprover_sim.cli import bench, hop_cmds, parameters_cmd, thermal_cmds
-    return [hop_cmds.register_hop, hop_cmds.register_sweep, hop_cmds.register_experiment,
+    return [hop_cmds.register_hop, hop_cmds.register_sweep, hop_cmds.register_experiment, hop_cmds.register_manoeuvres,
             thermal_cmds.register, bench.register, _register_mission, parameters_cmd.register]
 
 

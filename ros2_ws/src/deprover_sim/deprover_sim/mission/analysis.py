@@ -12,12 +12,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from deprover_control.controller import ControllerConfig
-from deprover_control.enums import ControllerStateId, Phase, Severity
+from deprover_control.enums import ControllerStateId, Phase, RestingAttitude, Severity
+from deprover_control.resting import MANOEUVRE_BY_FACE, nearest_face
 from deprover_control.units import NS_PER_S, celsius
 from deprover_sim.recording.bag import BagError
 from deprover_sim.recording.reader import read_bag as _read
 
-ANALYSED = ('/truth/rover_state', '/controller/state', '/events', '/deployment_cmd', '/motor/pwm')
+ANALYSED = ('/truth/rover_state', '/controller/state', '/events', '/deployment_cmd', '/motor/pwm', '/attitude')
 
 
 def _stamp(msg) -> int:
@@ -33,6 +34,7 @@ class Recording:
     events: list = field(default_factory=list)
     commands: list = field(default_factory=list)
     pwm: list = field(default_factory=list)
+    attitude: list = field(default_factory=list)
     counts: dict = field(default_factory=dict)
     topics: dict = field(default_factory=dict)
 
@@ -53,7 +55,7 @@ def read_bag(path: Path, topics: tuple[str, ...] | None = None) -> Recording:
     m = got.messages
     return Recording(truth=m.get('/truth/rover_state', []), states=m.get('/controller/state', []),
                      events=m.get('/events', []), commands=m.get('/deployment_cmd', []), pwm=m.get('/motor/pwm', []),
-                     counts=got.counts, topics=got.topics)
+                     attitude=m.get('/attitude', []), counts=got.counts, topics=got.topics)
 
 
 def _state_name(state: int) -> str:
@@ -76,15 +78,16 @@ def _hops(rec: Recording) -> list[dict]:
     for k, start in enumerate(starts):
         end = starts[k + 1] if k + 1 < len(starts) else math.inf
         seg = [m for m in truth if start <= _stamp(m) < end]
+        before = _resting_before(rec, truth, start)
         i_lift = next((i for i, m in enumerate(seg) if m.phase == Phase.IN_FLIGHT), None)
         if i_lift is None:
-            hops.append({'hop': k + 1, 'lifted_off': False})
+            hops.append({'hop': k + 1, 'lifted_off': False, **before})
             continue
         lift = seg[i_lift]
         n0 = lift.hops_completed
         i_td = next((i for i in range(i_lift, len(seg)) if seg[i].hops_completed > n0), None)
         vx, vz = lift.com_vx_mps, lift.com_vz_mps
-        hop = {'hop': k + 1, 'lifted_off': True, 'liftoff_time_s': _stamp(lift) / NS_PER_S,
+        hop = {'hop': k + 1, **before, 'lifted_off': True, 'liftoff_time_s': _stamp(lift) / NS_PER_S,
                'vx_mps': vx, 'vz_mps': vz, 'speed_mps': math.hypot(vx, vz),
                'hop_angle_deg': math.degrees(math.atan2(vx, vz))}
         if i_td is not None:
@@ -98,6 +101,55 @@ def _hops(rec: Recording) -> list[dict]:
             hop.update({'flight_time_s': None, 'distance_m': None, 'landed_closed': None})
         hops.append(hop)
     return hops
+
+
+def _resting_before(rec: Recording, truth: list, start_ns: int) -> dict:
+    """How the rover rested when the hop started: the estimator's class and confidence (the
+    last estimate at or before the start), the manoeuvre that face makes of the hop, and the
+    face from the truth (to check the estimate)."""
+    est = None
+    for _, m in rec.attitude:
+        if _stamp(m) > start_ns:
+            break
+        est = m
+    cls = RestingAttitude(est.resting_attitude) if est is not None and est.resting_attitude in tuple(RestingAttitude) \
+        else RestingAttitude.UNKNOWN
+    last = None
+    for m in truth:
+        if _stamp(m) > start_ns:
+            break
+        last = m
+    true_face = nearest_face(last.body_b.pitch_rad).name if last is not None else None
+    return {'resting_attitude_before': cls.name,
+            'resting_confidence_before': float(est.resting_confidence) if est is not None else 0.0,
+            'resting_attitude_truth': true_face, 'manoeuvre': MANOEUVRE_BY_FACE[cls]}
+
+
+def traverse_figures(path: Path, summary: dict, target_x_m: float, tolerance_m: float) -> dict:
+    """A traverse's figures from the bag's truth: where it ended, whether it got within
+    tolerance of the target, and per hop `useful`, the distance gained toward the target from
+    the hop's start to the next hop's start (or the end) [m]; adds them to summary['hops']."""
+    rec = read_bag(path, ('/truth/rover_state', '/controller/state'))
+    truth = [m for _, m in rec.truth]
+    starts, prev = [], None
+    for _, m in rec.states:
+        if m.state == ControllerStateId.HOP and prev != ControllerStateId.HOP:
+            starts.append(_stamp(m))
+        prev = m.state
+
+    def x_at(t_ns: float) -> float:
+        last = truth[0]
+        for m in truth:
+            if _stamp(m) > t_ns:
+                break
+            last = m
+        return last.com_x_m
+    final_x = truth[-1].com_x_m
+    marks = [x_at(t) for t in starts] + [final_x]
+    for hop, x0, x1 in zip(summary.get('hops', []), marks, marks[1:]):
+        hop['useful'] = abs(x0 - target_x_m) - abs(x1 - target_x_m)
+    return {'target_x_m': target_x_m, 'final_x_m': final_x,
+            'reached_target': abs(final_x - target_x_m) <= tolerance_m}
 
 
 def _state_times(rec: Recording, t_end_ns: int) -> dict[str, float]:
@@ -150,6 +202,7 @@ def analyze(path: Path) -> dict:
         'hops_completed': len(done),
         'distance_travelled_m': truth[-1].com_x_m - truth[0].com_x_m,
         'hops': hops,
+        'landings_open': sum(1 for h in hops if h.get('landed_closed') is False),
         'flight_times_s': [h['flight_time_s'] for h in done],
         'hop_speeds_mps': [h['speed_mps'] for h in hops if h.get('lifted_off')],
         'hop_angles_deg': [h['hop_angle_deg'] for h in hops if h.get('lifted_off')],

@@ -35,7 +35,10 @@ MISSION_KEYS = {
     'name': str, 'hops': int, 'target_distance_m': float, 'hop_torque_nm': float, 'duration_s': float,
     'realtime': bool, 'heartbeat_timeout_s': float, 'startup_timeout_s': float, 'hop_timeout_s': float,
     'node_overrides': dict, 'rover': dict, 'motor': dict, 'composed': bool, 'schedule': list,
+    'target_x_m': float, 'max_hops': int, 'seed': int,
 }
+TARGET_TOLERANCE_M = 0.1       # a traverse has reached x = target_x_m within this
+TRAVERSE_S_PER_HOP = 600.0     # a traverse's default sim-time limit per allowed hop
 
 
 @dataclass
@@ -53,6 +56,9 @@ class MissionConfig:
     startup_timeout_s: float = 60.0
     hop_timeout_s: float = 600.0
     node_overrides: dict = field(default_factory=dict)
+    target_x_m: float = math.nan                   # a traverse: hop until within TARGET_TOLERANCE_M of this x
+    max_hops: int = 20                             # ... or until this many hops
+    seed: int = -1                                 # the plant's noise seed (-1: its default)
     rover: dict = field(default_factory=dict)      # RoverDescription parameters, for every node that declares them
     motor: dict = field(default_factory=dict)      # MotorModel parameters, likewise
 
@@ -98,12 +104,16 @@ def _validate(cfg: MissionConfig, path) -> None:
               ('hop_torque_nm', 0 < cfg.hop_torque_nm <= 0.1, '(0, 0.1] N m'),
               ('duration_s', 0 < cfg.duration_s <= 1e6, '(0, 1e6] s'),
               ('target_distance_m', 0 <= cfg.target_distance_m < 1e6, '[0, 1e6) m (0: no target)'),
+              ('target_x_m', math.isnan(cfg.target_x_m) or abs(cfg.target_x_m) <= 1e4, '[-1e4, 1e4] m'),
+              ('max_hops', 1 <= cfg.max_hops <= 1000, '[1, 1000]'),
+              ('seed', -1 <= cfg.seed < 2 ** 31, '[-1, 2^31) (-1: the plant default)'),
               ('heartbeat_timeout_s', 0 < cfg.heartbeat_timeout_s <= 600, '(0, 600] s'),
               ('startup_timeout_s', 0 < cfg.startup_timeout_s <= 600, '(0, 600] s'),
               ('hop_timeout_s', 0 < cfg.hop_timeout_s <= 1e5, '(0, 1e5] s')]
     for key, ok, rng in checks:
         value = getattr(cfg, key)
-        if not ok or (isinstance(value, float) and not math.isfinite(value)):
+        unset = key == 'target_x_m' and math.isnan(value)          # NaN: not a traverse
+        if not ok or (isinstance(value, float) and not math.isfinite(value) and not unset):
             raise UsageError(f'mission file {path}: "{key}" = {value!r} is outside the allowed range {rng}')
     for node, over in cfg.node_overrides.items():
         if node not in NODE_NAMES or not isinstance(over, dict):
@@ -218,6 +228,8 @@ class Mission:
                 over.setdefault('start_delay_s', 1.5)
                 over.setdefault('clock_mode', 'realtime' if self.cfg.realtime else 'lockstep')
                 over.setdefault('max_sim_time_s', float(self.cfg.duration_s))
+                if self.cfg.seed >= 0:
+                    over['seed'] = int(self.cfg.seed)
             if name == 'thermal_controller':
                 for key, value in thresholds.items():
                     over.setdefault(key, value)
@@ -312,7 +324,7 @@ class Mission:
         if self.bag.exists() and not (self.bag / 'metadata.yaml').exists():
             self._salvage()
         if (self.bag / 'metadata.yaml').exists():
-            from deprover_sim.mission.analysis import analyze, format_summary, plot
+            from deprover_sim.mission.analysis import analyze, format_summary, plot, traverse_figures
             from deprover_sim.recording.bag import BagError
             try:
                 summary = analyze(self.bag)
@@ -326,6 +338,8 @@ class Mission:
                             'tick_wall_s': self.tick_wall_s, 'composed': self.cfg.composed,
                             'ticks_per_s': (summary.get('message_counts', {}).get('/imu', 0) / self.tick_wall_s
                                             if self.tick_wall_s else None)})
+            if self.traverse:
+                summary.update(traverse_figures(self.bag, summary, self.cfg.target_x_m, TARGET_TOLERANCE_M))
             summary['plots'] = plot(self.bag, self.out / 'plots')
             (self.out / 'summary.json').write_text(json.dumps(summary, indent=2, default=float))
             self.say(format_summary(summary))
@@ -378,12 +392,20 @@ class Mission:
                 self.failed_node = missing[0]
                 raise Stop(1, f'startup: not alive after {self.cfg.startup_timeout_s} s: {", ".join(missing)}')
 
+    @property
+    def traverse(self) -> bool:
+        """A traverse: hop (each when settled) until within TARGET_TOLERANCE_M of target_x_m."""
+        return math.isfinite(self.cfg.target_x_m)
+
     def goals(self) -> list:
         """The scheduled Hop goals: each at a sim time or when settled (from `schedule`, else
         `hops` goals, each when settled), all queued before the first tick."""
         from deprover_control.enums import HopMode, HopStart
         from deprover_msgs.action import Hop
-        items = self.cfg.schedule or [{'when': 'settled'}] * self.cfg.hops
+        if self.traverse:
+            items = [{'when': 'settled'}] * self.cfg.max_hops
+        else:
+            items = self.cfg.schedule or [{'when': 'settled'}] * self.cfg.hops
         out = []
         for item in items:
             torque = float(item.get('torque_nm', self.cfg.hop_torque_nm))
@@ -420,6 +442,11 @@ class Mission:
                 if cfg.target_distance_m > 0 and link.wait_plant_beat() and \
                         abs(link.com_x() - start_x) >= cfg.target_distance_m:
                     self._end(failures, f'target distance {cfg.target_distance_m:g} m reached after {done} hops')
+                if self.traverse and link.wait_plant_beat():
+                    x = link.com_x()
+                    self.say(f'[mission] traverse: x = {x:+.3f} m after {done} hops (target {cfg.target_x_m:+.3f} m)')
+                    if abs(x - cfg.target_x_m) <= TARGET_TOLERANCE_M:
+                        self._end(failures, f'target x = {cfg.target_x_m:g} m reached after {done} hops')
             if done < len(goals):
                 self._sim_limit(link, done, len(goals))
             if time.monotonic() - last_print > 2.0:
@@ -428,6 +455,9 @@ class Mission:
                          f'T = {link.temperature_c():6.2f} degC  state {link.state_name()}')
             if time.monotonic() - t_last > cfg.hop_timeout_s:
                 raise Stop(1, f'hop {done + 1}: no result within {cfg.hop_timeout_s} s of wall time')
+        if self.traverse:
+            raise Stop(1, f'target x = {cfg.target_x_m:g} m not reached in {len(goals)} hops '
+                          f'(x = {link.com_x():+.3f} m)')
         # the run ends at the sim-time limit, a defined tick: the bag is a function of the scenario
         while not link.sim_ended():
             link.spin(0.05)
@@ -462,7 +492,8 @@ class Mission:
 
 
 def run(config: Path | None, out: Path | None, hops: int | None, duration: float | None, realtime: bool,
-        composed: bool = False) -> int:
+        composed: bool = False, target_x: float | None = None, max_hops: int | None = None,
+        seed: int | None = None) -> int:
     """`deprover mission`: returns the exit status."""
     cfg = load_mission(config)
     if hops is not None:
@@ -473,10 +504,28 @@ def run(config: Path | None, out: Path | None, hops: int | None, duration: float
         if not (math.isfinite(duration) and 0 < duration <= 1e6):
             raise UsageError(f'--duration = {duration!r} s is outside the allowed range (0, 1e6]')
         cfg.duration_s = duration
+    if target_x is not None:
+        if not (math.isfinite(target_x) and abs(target_x) <= 1e4):
+            raise UsageError(f'--target-x = {target_x!r} m is outside the allowed range [-1e4, 1e4]')
+        cfg.target_x_m = float(target_x)
+    if max_hops is not None:
+        if not 1 <= max_hops <= 1000:
+            raise UsageError(f'--max-hops = {max_hops} is outside the allowed range [1, 1000]')
+        cfg.max_hops = max_hops
+    if seed is not None:
+        if not 0 <= seed < 2 ** 31:
+            raise UsageError(f'--seed = {seed} is outside the allowed range [0, 2^31)')
+        cfg.seed = seed
+    if math.isfinite(cfg.target_x_m) and duration is None:
+        cfg.duration_s = max(cfg.duration_s, cfg.max_hops * TRAVERSE_S_PER_HOP)
+        cfg.target_distance_m = 0.0          # the traverse decides when to stop
     cfg.realtime = cfg.realtime or realtime
     cfg.composed = cfg.composed or composed
     out = Path(out) if out else Path(os.environ.get('DEPROVER_ROOT', '.')) / 'out' / time.strftime('mission-%Y%m%d-%H%M%S')
-    hops = len(cfg.schedule) if cfg.schedule else cfg.hops
+    hops = cfg.max_hops if math.isfinite(cfg.target_x_m) else len(cfg.schedule) if cfg.schedule else cfg.hops
+    if math.isfinite(cfg.target_x_m):
+        print(f'[mission] traverse to x = {cfg.target_x_m:g} m (within {TARGET_TOLERANCE_M:g} m), at most '
+              f'{cfg.max_hops} hops' + (f', seed {cfg.seed}' if cfg.seed >= 0 else ''), flush=True)
     print(f'[mission] {cfg.name}: {hops} hops (default torque {cfg.hop_torque_nm:g} N m), up to {cfg.duration_s:g} s '
           f'of sim time, {"real time" if cfg.realtime else "lockstep"}{", composed" if cfg.composed else ""}; output {out}',
           flush=True)
