@@ -77,11 +77,14 @@ def predict_touchdown_s(rover: RoverDescription, z0: float, vz: float, since_s: 
                         omega: float, closed: bool, theta: float = 0.0) -> float:
     """Time since lift-off of the touchdown [s]: the closed rover spinning at omega from phi_now
     now (`closed`), or the earliest one any attitude allows with the lid at theta or closed (not
-    `closed`). NaN when the inputs give no flight (v_z <= 0 or g <= 0)."""
+    `closed`). z0, vz may be any point of the flight taken as time 0 (a descent too). NaN when
+    the inputs give no flight (the parabola's top does not clear the inscribed radius, or g <= 0)."""
     g = rover.gravity_mps2
-    if not (math.isfinite(z0) and math.isfinite(vz)) or vz <= 0.0 or g <= 0.0:
+    if not (math.isfinite(z0) and math.isfinite(vz)) or g <= 0.0:
         return math.nan
     near, far = closed_radii_m(rover)
+    if z0 + (0.5 * vz * vz / g if vz > 0.0 else 0.0) <= near:
+        return math.nan
     if not closed and math.isfinite(theta):
         far = max(far, max(math.hypot(x, z) for x, z in corners_about_com(rover, 0.0, theta)))
     t_early = _parabola_down_to(far, z0, vz, g)

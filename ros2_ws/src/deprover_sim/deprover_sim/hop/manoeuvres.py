@@ -17,6 +17,8 @@ import math
 from dataclasses import asdict, dataclass
 
 from deprover_control.enums import RestingAttitude
+from deprover_control.landing import predict_touchdown_s
+from deprover_control.rover import RoverDescription
 from deprover_control.resting import NOMINAL_PITCH_RAD, nearest_face
 from deprover_sim.hop.contact import GroundContact
 from deprover_sim.hop.dynamics import ContactDynamics
@@ -44,12 +46,22 @@ class ManoeuvreResult:
     end: str                     # RestingAttitude name of the face it came to rest on ('' if not at rest)
     end_pitch_deg: float
     rest_time_s: float           # from the start of the push (NaN: not at rest by t_max) [s]
+    liftoff_time_s: float = math.nan      # first check with every corner off the ground [s]
+    touchdown_time_s: float = math.nan    # first check with a corner on the ground again [s]
+    predicted_touchdown_s: float = math.nan   # landing.predict_touchdown_s from the true state, once
+    #                                           the lid is closed in flight (CHUNK_S resolution) [s]
 
 
 def run_manoeuvre(start: RestingAttitude, torque_nm: float, stop_rad: float, gravity_g: float = 1e-4,
-                  geometry: RoverGeometry | None = None, t_max_s: float = 600.0) -> ManoeuvreResult:
-    """One manoeuvre from the closed rover settled on `start`, to rest or t_max_s."""
+                  geometry: RoverGeometry | None = None, t_max_s: float = 600.0, chunk_s: float = CHUNK_S,
+                  to_touchdown: bool = False) -> ManoeuvreResult:
+    """One manoeuvre from the closed rover settled on `start`, to rest or t_max_s (to the first
+    touchdown after the landing prediction with `to_touchdown`); state checks every chunk_s (a
+    shorter chunk catches shorter grazing contacts)."""
     model = TwoBodyModel(geometry or uniform_rover(), GroundContact(), gravity_g * STANDARD_GRAVITY_MPS2)
+    g = model.geometry
+    rover = RoverDescription(mass_kg=g.total_mass_kg, width_m=g.width_m, height_m=g.height_a_m + g.height_b_m,
+                             ratio_h=g.height_a_m / (g.height_a_m + g.height_b_m), gravity_mps2=model.g)
     pushing = [True]
 
     def law(t: float, theta: float, theta_dot: float) -> float:
@@ -65,13 +77,26 @@ def run_manoeuvre(start: RestingAttitude, torque_nm: float, stop_rad: float, gra
     pushing[0] = True
     x0 = model.com(y)[0]
     t, lifted, clearance = 0.0, False, 0.0
+    flight = {'liftoff_time_s': math.nan, 'touchdown_time_s': math.nan, 'predicted_touchdown_s': math.nan}
     while t < t_max_s:
-        y = dyn.integrate(SETTLE_S + t, y, SETTLE_S + t + CHUNK_S).y
-        t += CHUNK_S
+        y = dyn.integrate(SETTLE_S + t, y, SETTLE_S + t + chunk_s).y
+        t += chunk_s
         theta = float(y[5] - y[2])
         low = min(model.corner_heights(y))
         clearance = max(clearance, low)
+        if not lifted and low > AIRBORNE_M:
+            flight['liftoff_time_s'] = t
         lifted = lifted or low > AIRBORNE_M
+        if lifted and math.isnan(flight['touchdown_time_s']):
+            if low < AIRBORNE_M and not math.isnan(flight['predicted_touchdown_s']):
+                flight['touchdown_time_s'] = t
+                if to_touchdown:
+                    break
+            elif math.isnan(flight['predicted_touchdown_s']) and abs(theta) < CLOSED_RAD and abs(y[11] - y[8]) < 1e-3:
+                # from the true state now (time 0 of the prediction), the lid closed: one rigid body
+                _, z_now, _, vz_now = model.com(y)
+                flight['predicted_touchdown_s'] = t + predict_touchdown_s(rover, z_now, vz_now, 0.0, float(y[5]),
+                                                                          float(y[11]), closed=True)
         if pushing[0] and (theta >= stop_rad or lifted or t >= PUSH_MAX_S):
             pushing[0] = False
         _, _, vx, vz = model.com(y)
@@ -80,9 +105,9 @@ def run_manoeuvre(start: RestingAttitude, torque_nm: float, stop_rad: float, gra
             end = nearest_face(float(y[5]))
             return ManoeuvreResult(start.name, torque_nm, math.degrees(stop_rad), lifted, clearance,
                                    float(model.com(y)[0] - x0), end.name,
-                                   math.degrees(math.atan2(math.sin(y[5]), math.cos(y[5]))), t)
+                                   math.degrees(math.atan2(math.sin(y[5]), math.cos(y[5]))), t, **flight)
     return ManoeuvreResult(start.name, torque_nm, math.degrees(stop_rad), lifted, clearance,
-                           float(model.com(y)[0] - x0), '', math.nan, math.nan)
+                           float(model.com(y)[0] - x0), '', math.nan, math.nan, **flight)
 
 
 def _job(args: tuple) -> dict:
