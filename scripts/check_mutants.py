@@ -258,6 +258,25 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant('ticks_late_equal_stamp_accepted', CTL + 'ticks.py',
            'if stamp_ns <= self.last_released_ns:', 'if stamp_ns < self.last_released_ns:',
            k(C_TIC, expr='assembly or order'), 'a sample of a released stamp re-opens it'),
+    # ---------------------------------------------------------------- resting face, landing, hop gate
+    Mutant('resting_pitch_swapped_axes', CTL + 'resting.py',
+           'pitch = math.atan2(fx, fz)', 'pitch = math.atan2(fz, fx)',
+           ('tests/control/test_resting.py',), 'phi_B from the wrong accelerometer axes'),
+    Mutant('resting_contacts_ignored', CTL + 'resting.py',
+           'contact = CONTACT_MATCH if closed <= faces[cls] else CONTACT_MISMATCH',
+           'contact = CONTACT_MATCH',
+           ('tests/control/test_resting.py',), 'the contact switches never disagree'),
+    Mutant('landing_ignores_spin', CTL + 'landing.py',
+           "return z_c - reach_m(rover, phi_now + omega * (t - since_s))",
+           "return z_c - reach_m(rover, phi_now)",
+           ('tests/control/test_landing.py',), 'the closed rover does not turn on the way down'),
+    Mutant('landing_open_lid_uses_closed_reach', CTL + 'landing.py',
+           'if not closed and math.isfinite(theta):', 'if False:',
+           ('tests/control/test_landing.py',), 'an open lid reaching out is not allowed for'),
+    Mutant('controller_hop_ignores_resting', CTL + 'controller.py',
+           'if self.resting is None or self.resting != RestingAttitude.UNKNOWN:',
+           'if True:',
+           k(C_CTL, expr='resting'), 'a hop starts before the face is known'),
 )
 
 

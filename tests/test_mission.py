@@ -249,22 +249,24 @@ def test_an_unclosed_bag_is_salvaged_up_to_its_last_flushed_chunk(tmp_path, miss
     assert json.loads(run.stdout)['message_counts']['/imu'] > 500
 
 
-def test_a_three_hop_traverse_reaches_its_target_and_reports_each_hop(tmp_path):
-    # deterministic sequence from the default start: deploy A (+73 mm), a hinge-side swing
-    # (-11 mm), deploy B (-0.91 m): x = -1.195 m after 3 hops, within 0.1 m of -1.2 m
+def test_a_traverse_of_up_to_three_hops_reaches_its_target_and_reports_each_hop(tmp_path):
+    # seed 1, deterministic: upright, the target behind -> a reposition swing (3e-4 N m, +0.10 m,
+    # lands upside down); upside down the controller plans deploy B for the remaining 1.3 m
+    # (the speed law, 80 % aimed, the bounces add) -> x = -1.15 m, within 0.1 m of -1.2 m
     cfg = _write(tmp_path, {'mission': {'name': 'traverse', 'node_overrides': {'plant': {'truth_rate_hz': 10.0}}}})
     out = tmp_path / 'out'
     run = subprocess.run([CLI, 'mission', '--config', str(cfg), '--target-x', '-1.2', '--max-hops', '3', '--seed', '1',
                           '--composed', '--out', str(out)], capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-2000:]
-    assert 'target x = -1.2 m reached after 3 hops' in run.stdout
+    assert 'target x = -1.2 m reached after 2 hops' in run.stdout
     s = json.loads((out / 'summary.json').read_text())
     assert s['reached_target'] is True and s['target_x_m'] == -1.2
     assert abs(s['final_x_m'] + 1.2) <= 0.1 and s['landings_open'] == 0
     faces = [h['resting_attitude_before'] for h in s['hops']]
-    assert faces == [h['resting_attitude_truth'] for h in s['hops']] == ['UPRIGHT', 'HINGE_SIDE', 'UPSIDE_DOWN']
-    assert [h['manoeuvre'] for h in s['hops']] == ['deploy_A', 'side_swing', 'deploy_B']
-    assert s['hops'][2]['useful'] > 0.8, 'the deploy B hop gained most of the way'
+    assert faces == [h['resting_attitude_truth'] for h in s['hops']] == ['UPRIGHT', 'UPSIDE_DOWN']
+    assert [h['manoeuvre'] for h in s['hops']] == ['reposition', 'deploy_B']
+    assert s['hops'][0]['speed_mps'] < s['hops'][1]['speed_mps'] / 2, 'the reposition swing is the small one'
+    assert s['hops'][1]['useful'] > 1.0, 'the deploy B hop gained most of the way'
     assert sum(h['useful'] for h in s['hops']) == pytest.approx(1.2 - abs(s['final_x_m'] + 1.2), abs=1e-9)
     params = yaml.safe_load((out / 'params.yaml').read_text())
     assert params['plant']['ros__parameters']['seed'] == 1
@@ -275,7 +277,7 @@ def test_a_traverse_that_runs_out_of_hops_fails_and_says_where_it_got(tmp_path):
     run = subprocess.run([CLI, 'mission', '--config', str(cfg), '--target-x', '5', '--max-hops', '1', '--composed',
                           '--out', str(tmp_path / 'out')], capture_output=True, text=True, timeout=600)
     assert run.returncode == 1
-    assert 'target x = 5 m not reached in 1 hops (x = +0.0' in run.stdout
+    assert 'target x = 5 m not reached in 1 hops (x = ' in run.stdout
     s = json.loads((tmp_path / 'out' / 'summary.json').read_text())
     assert s['reached_target'] is False and s['exit_code'] == 1
 

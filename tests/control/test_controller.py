@@ -657,7 +657,7 @@ BAD_GOALS = [
     ('speed nan', CFG, HopMode.SPEED, 0.0, math.nan, 'target_speed_mps'),
     ('speed needs too much torque', CFG, HopMode.SPEED, 0.0,
      CFG.speed_per_sqrt_torque * math.sqrt(MAX_T) * 1.001, 'above the limit'),
-    ('unknown mode 2', CFG, 2, 0.05, 0.1, 'mode = 2'),
+    ('unknown mode 3', CFG, 3, 0.05, 0.1, 'mode = 3'),
     ('unknown mode -1', CFG, -1, 0.05, 0.1, 'mode = -1'),
     ('speed at escape', ESCAPE_CFG, HopMode.TORQUE, T_ESC, 0.0, 'escape velocity'),
     ('speed above escape', ESCAPE_CFG, HopMode.TORQUE, math.nextafter(T_ESC, 1.0), 0.0, 'escape velocity'),

@@ -25,7 +25,7 @@ def test_goals_and_commands_come_from_codes_and_values_whatever_the_text_says():
                torque_nm=2e-3, target_speed_mps=0.0),
     ]
     assert recorded_actions(events) == [
-        (1_500_000_000, 'goal', (0, 1e-3, 0.0, 0, 0.0)),        # recorded before goals had a start: NOW
+        (1_500_000_000, 'goal', (0, 1e-3, 0.0, 0, 0.0, 0.0)),   # recorded before goals had a start: NOW
         (3_020_000_000, 'command', (int(Opcode.SET_THRESHOLDS), [1.2, 5.0])),
     ]
 
@@ -38,7 +38,7 @@ def test_a_command_without_arguments_replays_with_none():
 def test_a_scheduled_goal_replays_with_its_start():
     events = [_event(EventCode.HOP_GOAL_ACCEPTED, 0, '', mode=0.0, torque_nm=1e-3, target_speed_mps=0.0,
                      start=1.0, start_time_s=12.5)]
-    assert recorded_actions(events) == [(0, 'goal', (0, 1e-3, 0.0, 1, 12.5))]
+    assert recorded_actions(events) == [(0, 'goal', (0, 1e-3, 0.0, 1, 12.5, 0.0))]
 
 
 def test_a_goal_queued_before_the_first_tick_applies_before_it():
@@ -46,5 +46,11 @@ def test_a_goal_queued_before_the_first_tick_applies_before_it():
                      start=2.0, start_time_s=0.0, after_tick_s=-1.0),
               _event(EventCode.COMMAND_RECEIVED, 40_000_000, '', opcode=float(Opcode.NOOP), status=0.0,
                      after_tick_s=0.04)]
-    assert recorded_actions(events) == [(-1, 'goal', (0, 1e-3, 0.0, 2, 0.0)),
+    assert recorded_actions(events) == [(-1, 'goal', (0, 1e-3, 0.0, 2, 0.0, 0.0)),
                                         (40_000_000, 'command', (int(Opcode.NOOP), []))]
+
+
+def test_a_traverse_goal_replays_with_its_target():
+    events = [_event(EventCode.HOP_GOAL_ACCEPTED, 0, '', mode=2.0, torque_nm=0.0, target_speed_mps=0.0,
+                     start=2.0, start_time_s=0.0, target_x_m=-1.2, after_tick_s=-1.0)]
+    assert recorded_actions(events) == [(-1, 'goal', (2, 0.0, 0.0, 2, 0.0, -1.2))]

@@ -23,6 +23,7 @@ from deprover_control.enums import EventCode, HopMode, HopStart, MotorMode, Opco
 from deprover_control.events import CoreEvent
 from deprover_control.params import DEG, DEGC, DELTA_DEGC, ConfigError, check_fields, spec
 from deprover_control.resting import MANOEUVRE_BY_FACE
+from deprover_control.traverse import MANOEUVRES, TraverseConfig, plan_hop
 from deprover_control.rover import RoverDescription
 from deprover_control.thermal_law import LawConfig, decide, switch_distance
 from deprover_control.units import NS_PER_S, celsius, seconds_to_ns
@@ -82,6 +83,7 @@ class ControllerConfig:
     still_rate_radps: float = spec(2e-3, 'attitude and hinge rates below this: still', 'rad/s', lo=0.0, lo_open=True)
     open_rad: float = math.pi                  # fully open: the radiator sees the whole hemisphere
     rover: RoverDescription = field(default_factory=RoverDescription)
+    traverse: TraverseConfig = field(default_factory=TraverseConfig)
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -148,6 +150,7 @@ class HopGoal:
     torque_nm: float
     start: HopStart = HopStart.NOW
     start_ns: int = 0           # AT_TIME: the earliest tick stamp [ns]
+    target_x_m: float = math.nan    # TRAVERSE: the x to reach; the torque is planned when it starts
 
 
 @dataclass
@@ -288,8 +291,15 @@ class ThermalControllerCore:
         self.temp_ns = stamp_ns
         self.temp_k = temp_k
 
+    def traverse_safe_torque_nm(self) -> float:
+        """The largest traverse torque whose faster speed law (deploy A or B) stays below 90 %
+        of the escape speed [N m]."""
+        t = self.cfg.traverse
+        c = max(t.deploy_a_speed_per_sqrt_torque, t.deploy_b_speed_per_sqrt_torque)
+        return (0.9 * self.cfg.escape_velocity_mps / c) ** 2
+
     def check_hop(self, mode: int, torque_nm: float, speed_mps: float, start: int = HopStart.NOW,
-                  start_time_s: float = 0.0) -> tuple[float | None, str]:
+                  start_time_s: float = 0.0, target_x_m: float = math.nan) -> tuple[float | None, str]:
         """Validate a Hop goal: (hop torque [N m], 'ok') or (None, why not). A goal to start NOW
         needs the rover ready (CLOSED on the ground, not hopping); queued ones only valid values."""
         c = self.cfg
@@ -304,8 +314,13 @@ class ThermalControllerCore:
             if torque > c.max_hop_torque_nm:
                 return None, (f'target_speed_mps = {speed_mps:g} needs {torque:.3g} N m, above the limit '
                               f'{c.max_hop_torque_nm:g} N m')
+        elif mode == HopMode.TRAVERSE:
+            if not (isinstance(target_x_m, float) and math.isfinite(target_x_m)) or abs(target_x_m) > 1e4:
+                return None, f'target_x_m = {target_x_m!r} is outside the allowed range [-1e4, 1e4] m'
+            torque = min(c.traverse.max_torque_nm, self.traverse_safe_torque_nm())   # the most it may plan
         else:
-            return None, f'mode = {mode!r} is not MODE_TORQUE ({HopMode.TORQUE:d}) or MODE_SPEED ({HopMode.SPEED:d})'
+            return None, (f'mode = {mode!r} is not MODE_TORQUE ({HopMode.TORQUE:d}), MODE_SPEED ({HopMode.SPEED:d}) '
+                          f'or MODE_TRAVERSE ({HopMode.TRAVERSE:d})')
         predicted = c.speed_per_sqrt_torque * math.sqrt(torque)
         if predicted >= c.escape_velocity_mps:
             return None, (f'predicted hop speed {predicted:.3g} m/s would exceed the escape velocity '
@@ -338,12 +353,13 @@ class ThermalControllerCore:
             self._start_due_goal()
 
     def request_hop(self, mode: int, torque_nm: float, speed_mps: float, start: int = HopStart.NOW,
-                    start_time_s: float = 0.0, key: object = None) -> tuple[bool, str]:
+                    start_time_s: float = 0.0, key: object = None, target_x_m: float = math.nan) -> tuple[bool, str]:
         """Validate and queue a Hop goal; (accepted, reason). A NOW goal starts HOP at once."""
-        torque, why = self.check_hop(mode, torque_nm, speed_mps, start, start_time_s)
+        torque, why = self.check_hop(mode, torque_nm, speed_mps, start, start_time_s, target_x_m)
         if torque is None:
             return False, why
-        self.enqueue_hop(HopGoal(key, torque, HopStart(start), seconds_to_ns(start_time_s)))
+        self.enqueue_hop(HopGoal(key, torque, HopStart(start), seconds_to_ns(start_time_s),
+                                 target_x_m if mode == HopMode.TRAVERSE else math.nan))
         return True, 'accepted'
 
     def _ready(self) -> bool:
@@ -358,25 +374,37 @@ class ThermalControllerCore:
 
     def _start_due_goal(self) -> None:
         """Start the head of the queue if it is due and the rover is ready."""
-        if not self.queue or not self._ready():
-            return
+        if not self.queue or not self._ready() or self._finished is not None:
+            return                   # (an outcome not yet output: one goal ends per output)
         head = self.queue[0]
         if head.start == HopStart.AT_TIME and self.now_ns < head.start_ns:
             return
         self.queue.pop(0)
         self.active = head.key
         self._started = head.key
-        self.hop_torque = head.torque_nm
+        face = self.resting if self.resting is not None else RestingAttitude.UNKNOWN
+        torque, plan_why, manoeuvre = head.torque_nm, '', MANOEUVRE_BY_FACE[face]
+        if math.isfinite(head.target_x_m):
+            plan = plan_hop(self.cfg.traverse, face, self.landing_x, head.target_x_m, self.cfg.rover.gravity_mps2,
+                            self.traverse_safe_torque_nm())
+            if plan.torque_nm <= 0.0:              # arrived by the estimate: the goal ends without a hop
+                self._pending_hop = HopOutcome(True, 0.0, 0.0, self.landing_x, plan.reason)
+                self._finished, self.active = self.active, None
+                self._event(Severity.ACTIVITY_HI, EventCode.HOP_FINISHED, f'hop finished: {plan.reason}',
+                            success=1.0, flight_time_s=0.0, liftoff_speed_mps=0.0)
+                return
+            torque, plan_why, manoeuvre = plan.torque_nm, f'; traverse: {plan.reason}', plan.manoeuvre
+        self.hop_torque = torque
         self.hop_start_ns = self.now_ns
         self.liftoff_ns = self.touchdown_ns = None
         self.liftoff_v = (math.nan, math.nan)
-        face = self.resting if self.resting is not None else RestingAttitude.UNKNOWN
         self._event(Severity.ACTIVITY_HI, EventCode.HOP_STARTED,
-                    f'hop started: {head.torque_nm:.4g} N m, resting {face.name} '
-                    f'({self.resting_confidence:.2f}): {MANOEUVRE_BY_FACE[face]}',
-                    queue_position=0, torque_nm=head.torque_nm, resting_attitude=int(face),
-                    resting_confidence=self.resting_confidence)
-        self._go(S.HOP, f'hop goal accepted: {head.torque_nm:.4g} N m')
+                    f'hop started: {torque:.4g} N m, resting {face.name} '
+                    f'({self.resting_confidence:.2f}): {manoeuvre}{plan_why}',
+                    queue_position=0, torque_nm=torque, resting_attitude=int(face),
+                    resting_confidence=self.resting_confidence, estimated_x_m=self.landing_x,
+                    manoeuvre_code=MANOEUVRES.index(manoeuvre))
+        self._go(S.HOP, f'hop goal accepted: {torque:.4g} N m')
 
     def _abort_queue(self, why: str) -> None:
         if self.queue:

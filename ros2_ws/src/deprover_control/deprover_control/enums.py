@@ -96,6 +96,7 @@ class HopMode(IntEnum):
 
     TORQUE = 0          # constant hinge torque
     SPEED = 1           # aim at a lift-off speed
+    TRAVERSE = 2        # toward target_x_m: the controller picks the manoeuvre and torque (traverse.py)
 
 
 class HopStart(IntEnum):

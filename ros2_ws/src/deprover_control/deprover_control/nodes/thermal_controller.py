@@ -23,12 +23,14 @@ from sensor_msgs.msg import JointState, Temperature
 
 from deprover_control.controller import (ControllerConfig, HopGoal, HopOutcome, Inputs, Output,
                                          ThermalControllerCore)
-from deprover_control.enums import ControllerStateId, EventCode, HopStart, MotorMode, Phase, RestingAttitude, Severity
+from deprover_control.enums import (ControllerStateId, EventCode, HopMode, HopStart, MotorMode, Phase, RestingAttitude,
+                                    Severity)
 from deprover_control.events import CoreEvent, lockstep_timeout
 from deprover_control.nodes.common import (COMMAND_QOS, STATE_QOS, Health, declare, reject_unknown_parameters,
                                            run_node, sensor_qos, to_ns, to_stamp)
 from deprover_control.params import spec
 from deprover_control.rover import RoverDescription
+from deprover_control.traverse import TraverseConfig
 from deprover_control.ticks import Tick, TickAssembler, sample_due
 from deprover_control.units import NS_PER_S, kelvin, seconds_to_ns
 from deprover_msgs.action import Hop
@@ -54,9 +56,10 @@ class ControllerNodeSettings:
 class ThermalControllerNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__('thermal_controller', **kwargs)
-        reject_unknown_parameters(self, ControllerConfig, RoverDescription, ControllerNodeSettings)
+        reject_unknown_parameters(self, ControllerConfig, RoverDescription, TraverseConfig, ControllerNodeSettings)
         rover = declare(self, RoverDescription)
-        self.core = ThermalControllerCore(declare(self, ControllerConfig, rover=rover))
+        traverse = declare(self, TraverseConfig)
+        self.core = ThermalControllerCore(declare(self, ControllerConfig, rover=rover, traverse=traverse))
         settings = declare(self, ControllerNodeSettings)
         self.health = Health(self)
         self.state_id = ControllerStateId.CLOSED
@@ -201,11 +204,12 @@ class ThermalControllerNode(Node):
 
     def _goal_values(self, goal: Hop.Goal) -> dict:
         return dict(mode=goal.mode, torque_nm=goal.torque_nm, target_speed_mps=goal.target_speed_mps,
-                    start=goal.start, start_time_s=goal.start_time_s, after_tick_s=self._after_tick_s())
+                    start=goal.start, start_time_s=goal.start_time_s, target_x_m=goal.target_x_m,
+                    after_tick_s=self._after_tick_s())
 
     def on_goal(self, goal: Hop.Goal) -> GoalResponse:
         torque, reason = self.core.check_hop(goal.mode, goal.torque_nm, goal.target_speed_mps, goal.start,
-                                             goal.start_time_s)
+                                             goal.start_time_s, goal.target_x_m)
         if torque is None:
             self.health.event(CoreEvent.of(Severity.WARNING_LO, EventCode.HOP_GOAL_REJECTED,
                                            f'hop goal rejected: {reason}', **self._goal_values(goal)))
@@ -217,7 +221,7 @@ class ThermalControllerNode(Node):
         goal = goal_handle.request
         key = bytes(goal_handle.goal_id.uuid)
         torque, _ = self.core.check_hop(goal.mode, goal.torque_nm, goal.target_speed_mps, goal.start,
-                                        goal.start_time_s)
+                                        goal.start_time_s, goal.target_x_m)
         start = HopStart(goal.start)
         self.health.event(CoreEvent.of(Severity.COMMAND, EventCode.HOP_GOAL_ACCEPTED,
                                        f'hop goal accepted: mode {goal.mode}, torque {goal.torque_nm:g} N m, '
@@ -225,7 +229,8 @@ class ThermalControllerNode(Node):
                                        + (f' at {goal.start_time_s:g} s' if start == HopStart.AT_TIME else ''),
                                        **self._goal_values(goal)))
         self.handles[key] = goal_handle
-        self.core.enqueue_hop(HopGoal(key, torque, start, seconds_to_ns(goal.start_time_s)))
+        self.core.enqueue_hop(HopGoal(key, torque, start, seconds_to_ns(goal.start_time_s),
+                                      goal.target_x_m if goal.mode == HopMode.TRAVERSE else math.nan))
 
     def execute_hop(self, goal_handle) -> Hop.Result:
         """Runs once the outcome is known (`_resolve`): a goal stays ACCEPTED while it is queued

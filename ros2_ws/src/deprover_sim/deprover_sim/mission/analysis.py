@@ -12,8 +12,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from deprover_control.controller import ControllerConfig
-from deprover_control.enums import ControllerStateId, Phase, RestingAttitude, Severity
+from deprover_control.enums import ControllerStateId, EventCode, Phase, RestingAttitude, Severity
 from deprover_control.resting import MANOEUVRE_BY_FACE, nearest_face
+from deprover_control.traverse import MANOEUVRES
 from deprover_control.units import NS_PER_S, celsius
 from deprover_sim.recording.bag import BagError
 from deprover_sim.recording.reader import read_bag as _read
@@ -120,9 +121,15 @@ def _resting_before(rec: Recording, truth: list, start_ns: int) -> dict:
             break
         last = m
     true_face = nearest_face(last.body_b.pitch_rad).name if last is not None else None
+    manoeuvre = MANOEUVRE_BY_FACE[cls]
+    for _, e in rec.events:                   # the controller's own word on it (a traverse plans it)
+        if e.code == EventCode.HOP_STARTED and e.source == 'thermal_controller' and _stamp(e) == start_ns:
+            code = dict(zip(e.value_names, e.values)).get('manoeuvre_code')
+            if code is not None and 0 <= int(code) < len(MANOEUVRES):
+                manoeuvre = MANOEUVRES[int(code)]
     return {'resting_attitude_before': cls.name,
             'resting_confidence_before': float(est.resting_confidence) if est is not None else 0.0,
-            'resting_attitude_truth': true_face, 'manoeuvre': MANOEUVRE_BY_FACE[cls]}
+            'resting_attitude_truth': true_face, 'manoeuvre': manoeuvre}
 
 
 def traverse_figures(path: Path, summary: dict, target_x_m: float, tolerance_m: float) -> dict:

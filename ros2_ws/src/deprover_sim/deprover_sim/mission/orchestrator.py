@@ -402,10 +402,10 @@ class Mission:
         `hops` goals, each when settled), all queued before the first tick."""
         from deprover_control.enums import HopMode, HopStart
         from deprover_msgs.action import Hop
-        if self.traverse:
-            items = [{'when': 'settled'}] * self.cfg.max_hops
-        else:
-            items = self.cfg.schedule or [{'when': 'settled'}] * self.cfg.hops
+        if self.traverse:      # the controller plans each from the face and its estimate
+            return [Hop.Goal(mode=int(HopMode.TRAVERSE), torque_nm=0.0, start=int(HopStart.WHEN_SETTLED),
+                             target_x_m=float(self.cfg.target_x_m)) for _ in range(self.cfg.max_hops)]
+        items = self.cfg.schedule or [{'when': 'settled'}] * self.cfg.hops
         out = []
         for item in items:
             torque = float(item.get('torque_nm', self.cfg.hop_torque_nm))

@@ -64,7 +64,8 @@ def recorded_actions(events: list) -> list[tuple[int, str, tuple]]:
         after_ns = _stamp(e) if after is None else (-1 if after < 0 else int(round(after * NS_PER_S)))
         if e.code == EventCode.HOP_GOAL_ACCEPTED:
             actions.append((after_ns, 'goal', (int(values['mode']), values['torque_nm'], values['target_speed_mps'],
-                                               int(values.get('start', 0)), values.get('start_time_s', 0.0))))
+                                               int(values.get('start', 0)), values.get('start_time_s', 0.0),
+                                               values.get('target_x_m', 0.0))))
         elif e.code == EventCode.COMMAND_RECEIVED:
             args = [values[f'arg{i}'] for i in range(len(values)) if f'arg{i}' in values]
             actions.append((after_ns, 'command', (int(values['opcode']), args)))
@@ -135,7 +136,7 @@ def replay(path: Path, controller_overrides: dict | None = None, estimator_overr
                 _, kind, args = actions[i_act]
                 if kind == 'goal':
                     goal = Hop.Goal(mode=args[0], torque_nm=args[1], target_speed_mps=args[2], start=args[3],
-                                    start_time_s=args[4])
+                                    start_time_s=args[4], target_x_m=args[5])
                     if ctl.on_goal(goal) == GoalResponse.ACCEPT:
                         ctl.on_accepted(_ReplayedGoal(goal, i_act))
                 else:

@@ -1,0 +1,96 @@
+"""The next hop of a traverse, from the resting face and the dead-reckoned position (pure).
+
+Which way a manoeuvre moves the rover is fixed by the face it rests on (the model is planar:
+no yaw; docs/manoeuvres.md): deploy A (upright, the lid swings) goes +X, toward the hinge;
+deploy B (upside down, the main body swings) goes -X, toward the hinge of the turned rover; a
+swing off either side goes -X. The distance of deploy A and B follows the paper's speed law,
+v = c sqrt(T), and the ballistic range at the hop angle alpha: dx = c^2 T sin(2 alpha) / g.
+The planner:
+  * at the target (within the tolerance, by the estimate): no hop;
+  * the face moves toward the target and has a speed law: the torque for aim_fraction of the
+    remaining distance (bounces add the rest), within [min, max] and under the escape speed;
+  * a side (no speed law): a side swing at the small reposition torque (toward -X);
+  * the face moves away from the target (or is unknown): a reposition swing at that torque, to
+    change the face.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from deprover_control.enums import RestingAttitude
+from deprover_control.params import DEG, check_fields, spec
+
+MANOEUVRES = ('unknown', 'deploy_A', 'deploy_B', 'side_swing', 'reposition', 'at_target')
+"""Manoeuvre names; the HOP_STARTED event carries the index (`manoeuvre_code`)."""
+
+FACE_DIRECTION = {RestingAttitude.UPRIGHT: 1.0, RestingAttitude.UPSIDE_DOWN: -1.0,
+                  RestingAttitude.HINGE_SIDE: -1.0, RestingAttitude.FAR_SIDE: -1.0, RestingAttitude.UNKNOWN: 0.0}
+"""World-x direction every manoeuvre from the face moves the rover in (0: unknown)."""
+
+
+@dataclass(frozen=True)
+class TraverseConfig:
+    """Speed laws of the two deployments and the planner's limits."""
+
+    deploy_a_speed_per_sqrt_torque: float = spec(0.724, 'deploy A speed law v = c sqrt(T) (sweep torque)',
+                                                 'm/s/sqrt(N m)', lo=0.0, lo_open=True)
+    deploy_a_angle_rad: float = spec(3.84, 'deploy A hop angle from the vertical', edge=DEG, lo=0.0, hi=89.0,
+                                     lo_open=True)
+    deploy_b_speed_per_sqrt_torque: float = spec(1.107, 'deploy B speed law (35.0 mm/s at 1e-3 N m)',
+                                                 'm/s/sqrt(N m)', lo=0.0, lo_open=True)
+    deploy_b_angle_rad: float = spec(22.4, 'deploy B hop angle from the vertical', edge=DEG, lo=0.0, hi=89.0,
+                                     lo_open=True)
+    min_torque_nm: float = spec(2e-4, 'smallest traverse hop torque', 'N m', lo=0.0, lo_open=True)
+    max_torque_nm: float = spec(5e-3, 'largest traverse hop torque', 'N m', lo=0.0, lo_open=True)
+    reposition_torque_nm: float = spec(3e-4, 'torque of a swing that only changes the face', 'N m',
+                                       lo=0.0, lo_open=True)
+    aim_fraction: float = spec(0.8, 'aim at this fraction of the remaining distance (bounces add to a hop)',
+                               lo=0.0, hi=1.0, lo_open=True)
+    tolerance_m: float = spec(0.1, 'within this of the target: arrived', 'm', lo=0.0, lo_open=True)
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+        if self.min_torque_nm > self.max_torque_nm:
+            from deprover_control.params import ConfigError
+            raise ConfigError(f'min_torque_nm = {self.min_torque_nm:g} is above max_torque_nm = '
+                              f'{self.max_torque_nm:g} N m')
+
+
+@dataclass(frozen=True)
+class TraversePlan:
+    torque_nm: float             # 0: no hop
+    manoeuvre: str               # 'at_target', 'deploy_A', 'deploy_B', 'side_swing', 'reposition'
+    expected_dx_m: float         # by the speed law (NaN for a reposition swing) [m]
+    reason: str
+
+
+def hop_range_m(speed_per_sqrt_torque: float, angle_rad: float, torque_nm: float, gravity_mps2: float) -> float:
+    """Ballistic range of a hop by the speed law: c^2 T sin(2 alpha) / g [m]."""
+    return speed_per_sqrt_torque ** 2 * torque_nm * math.sin(2.0 * angle_rad) / gravity_mps2
+
+
+def plan_hop(cfg: TraverseConfig, face: RestingAttitude, x_m: float, target_x_m: float, gravity_mps2: float,
+             max_safe_torque_nm: float) -> TraversePlan:
+    """The next hop toward target_x_m from x_m, resting on `face` (max_safe_torque_nm: the
+    escape-speed guard's limit) [SI]."""
+    remaining = target_x_m - x_m
+    if abs(remaining) <= cfg.tolerance_m:
+        return TraversePlan(0.0, 'at_target', 0.0, f'at the target: x = {x_m:+.3f} m, target {target_x_m:+.3f} m')
+    laws = {RestingAttitude.UPRIGHT: ('deploy_A', cfg.deploy_a_speed_per_sqrt_torque, cfg.deploy_a_angle_rad),
+            RestingAttitude.UPSIDE_DOWN: ('deploy_B', cfg.deploy_b_speed_per_sqrt_torque, cfg.deploy_b_angle_rad)}
+    direction = FACE_DIRECTION[face]
+    top = min(cfg.max_torque_nm, max_safe_torque_nm)
+    if face in laws and direction * remaining > 0:
+        name, c, angle = laws[face]
+        per_nm = hop_range_m(c, angle, 1.0, gravity_mps2)
+        torque = max(cfg.min_torque_nm, min(top, cfg.aim_fraction * abs(remaining) / per_nm))
+        return TraversePlan(torque, name, direction * per_nm * torque,
+                            f'{name}: {torque:.3g} N m for {direction * per_nm * torque:+.3f} m of {remaining:+.3f} m')
+    torque = min(cfg.reposition_torque_nm, top)
+    if face in (RestingAttitude.HINGE_SIDE, RestingAttitude.FAR_SIDE):
+        toward = 'toward' if direction * remaining > 0 else 'away from'
+        return TraversePlan(torque, 'side_swing', math.nan,
+                            f'side_swing ({face.name}: moves {toward} the target, no speed law): {torque:.3g} N m')
+    why = 'the face is unknown' if direction == 0 else 'its manoeuvres move away from the target'
+    return TraversePlan(torque, 'reposition', math.nan, f'reposition ({face.name}: {why}): {torque:.3g} N m')

@@ -1,0 +1,124 @@
+"""The traverse planner (deprover_control.traverse) and the controller's MODE_TRAVERSE goals."""
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from deprover_control.controller import ControllerConfig, Inputs, ThermalControllerCore
+from deprover_control.enums import ControllerStateId as S
+from deprover_control.enums import EventCode, HopMode, HopStart, Phase, RestingAttitude as R
+from deprover_control.traverse import FACE_DIRECTION, TraverseConfig, hop_range_m, plan_hop
+from deprover_control.units import kelvin
+
+CFG = TraverseConfig()
+G = ControllerConfig().rover.gravity_mps2
+SAFE = 1.0                      # no escape limit in these cases [N m]
+PER_NM_A = hop_range_m(CFG.deploy_a_speed_per_sqrt_torque, CFG.deploy_a_angle_rad, 1.0, G)
+PER_NM_B = hop_range_m(CFG.deploy_b_speed_per_sqrt_torque, CFG.deploy_b_angle_rad, 1.0, G)
+
+
+def test_the_speed_laws_give_the_paper_ranges_at_1e_3_n_m():
+    # deploy A: 22.9 mm/s at 3.84 deg -> 71.7 mm; deploy B: 35.0 mm/s at 22.4 deg -> 0.88 m (docs/hop.md)
+    assert PER_NM_A * 1e-3 == pytest.approx(0.0717, rel=0.01)
+    assert PER_NM_B * 1e-3 == pytest.approx(0.881, rel=0.01)
+
+
+def test_at_the_target_there_is_no_hop():
+    p = plan_hop(CFG, R.UPSIDE_DOWN, -0.95, -1.0, G, SAFE)
+    assert p.torque_nm == 0.0 and p.manoeuvre == 'at_target'
+
+
+@pytest.mark.parametrize('face, target, manoeuvre, per_nm', [(R.UPRIGHT, 0.3, 'deploy_A', PER_NM_A),
+                                                             (R.UPSIDE_DOWN, -1.0, 'deploy_B', PER_NM_B)])
+def test_a_face_that_moves_toward_the_target_aims_at_its_fraction_of_the_distance(face, target, manoeuvre, per_nm):
+    p = plan_hop(CFG, face, 0.0, target, G, SAFE)
+    assert p.manoeuvre == manoeuvre
+    assert p.torque_nm == pytest.approx(CFG.aim_fraction * abs(target) / per_nm, rel=1e-12)
+    assert p.expected_dx_m == pytest.approx(CFG.aim_fraction * target, rel=1e-12)
+    assert math.copysign(1.0, p.expected_dx_m) == FACE_DIRECTION[face]
+
+
+@pytest.mark.parametrize('face, target', [(R.UPRIGHT, -1.0), (R.UPSIDE_DOWN, 1.0), (R.UNKNOWN, 1.0)])
+def test_a_face_that_moves_away_repositions_at_the_small_torque(face, target):
+    p = plan_hop(CFG, face, 0.0, target, G, SAFE)
+    assert p.manoeuvre == 'reposition' and p.torque_nm == CFG.reposition_torque_nm
+
+
+@pytest.mark.parametrize('face', [R.HINGE_SIDE, R.FAR_SIDE])
+def test_a_side_swings_at_the_small_torque_either_way(face):
+    for target in (-1.0, 1.0):
+        p = plan_hop(CFG, face, 0.0, target, G, SAFE)
+        assert p.manoeuvre == 'side_swing' and p.torque_nm == CFG.reposition_torque_nm
+        assert ('toward' in p.reason) == (target < 0)
+
+
+def test_the_torque_stays_within_its_limits_and_the_escape_guard():
+    far = plan_hop(CFG, R.UPSIDE_DOWN, 0.0, -1e3, G, SAFE)
+    assert far.torque_nm == CFG.max_torque_nm
+    guarded = plan_hop(CFG, R.UPSIDE_DOWN, 0.0, -1e3, G, 1e-3)
+    assert guarded.torque_nm == 1e-3
+    near = plan_hop(CFG, R.UPRIGHT, 0.0, 0.101, G, SAFE)
+    assert near.torque_nm == pytest.approx(max(CFG.min_torque_nm, CFG.aim_fraction * 0.101 / PER_NM_A))
+
+
+def test_the_controller_escape_guard_uses_the_faster_law():
+    core = ThermalControllerCore(ControllerConfig())
+    v_esc = ControllerConfig().escape_velocity_mps
+    assert CFG.deploy_b_speed_per_sqrt_torque * math.sqrt(core.traverse_safe_torque_nm()) == pytest.approx(0.9 * v_esc)
+
+
+# ---------------------------------------------------------------------- the controller
+def _core():
+    core = ThermalControllerCore(ControllerConfig())
+    core.temperature(0, kelvin(30.0))
+    return core
+
+
+def _ground(core, t_ns, face, **kw):
+    return core.tick(Inputs(t_ns, attitude_rad=0.0, rate_radps=0.0, phase=Phase.ON_GROUND, hinge_rad=0.0,
+                            resting=face, resting_confidence=0.99, **kw))
+
+
+@pytest.mark.parametrize('target', [math.nan, math.inf, 2e4])
+def test_a_traverse_goal_needs_a_finite_target_in_range(target):
+    ok, why = _core().request_hop(HopMode.TRAVERSE, 0.0, 0.0, int(HopStart.WHEN_SETTLED), target_x_m=target)
+    assert not ok and 'target_x_m' in why
+
+
+def test_a_traverse_goal_hops_with_the_planned_torque():
+    core = _core()
+    _ground(core, 20_000_000, R.UPSIDE_DOWN)
+    ok, why = core.request_hop(HopMode.TRAVERSE, 0.0, 0.0, int(HopStart.WHEN_SETTLED), target_x_m=-1.0)
+    assert ok, why
+    out = _ground(core, 40_000_000, R.UPSIDE_DOWN)
+    assert out.state == S.HOP
+    assert core.hop_torque == pytest.approx(CFG.aim_fraction * 1.0 / PER_NM_B)
+    started = [e for e in out.events if e.code == EventCode.HOP_STARTED][0]
+    assert 'deploy_B' in started.text and started.value('estimated_x_m') == 0.0
+
+
+def test_a_traverse_goal_at_the_target_ends_without_a_hop():
+    core = _core()
+    _ground(core, 20_000_000, R.UPRIGHT)
+    ok, _ = core.request_hop(HopMode.TRAVERSE, 0.0, 0.0, int(HopStart.WHEN_SETTLED), key='g1', target_x_m=0.05)
+    assert ok
+    out = _ground(core, 40_000_000, R.UPRIGHT)
+    assert out.state == S.CLOSED and out.hop_done is not None and out.hop_done.success
+    assert 'at the target' in out.hop_done.reason and out.hop_finished == 'g1'
+    assert not core.queue and core.active is None
+
+
+def test_goals_that_end_at_the_target_in_one_tick_each_get_their_outcome():
+    # tick() looks for a due goal twice; two goals ending in one tick used to share one output,
+    # the first outcome lost (a traverse's orchestrator then waited for it for ever)
+    core = _core()
+    _ground(core, 20_000_000, R.UPRIGHT)
+    for key in ('g1', 'g2', 'g3'):
+        assert core.request_hop(HopMode.TRAVERSE, 0.0, 0.0, int(HopStart.WHEN_SETTLED), key=key, target_x_m=0.0)[0]
+    finished = []
+    for k in range(2, 8):
+        out = _ground(core, k * 20_000_000, R.UPRIGHT)
+        if out.hop_finished is not None:
+            finished.append(out.hop_finished)
+    assert finished == ['g1', 'g2', 'g3']
