@@ -203,14 +203,16 @@ def test_nominal_hop_comes_to_rest_within_its_bounce_band(runs):
     #   bounce 5     6     7     6     7     5     5     7     5     5      7
     #   rest   69.49 67.61 78.65 69.17 78.60 69.57 69.59 78.60 69.53 69.53  78.64 mm
     #   at     74.38 74.88 73.63 74.47 73.63 74.35 74.35 73.63 74.36 74.36  73.68 s
-    # Band: 66.5 .. 79.5 mm, 73.4 .. 75.1 s, 5 .. 7 bounces. Static friction in the slip branch
-    # of the contact law (mu instead of mu') puts the rest at 52 mm; a rover that never sticks
-    # again (the slip -> stick rule broken) never comes to rest.
+    # The run must land on one of these measured branches, (bounces, rest x [mm], rest time [s]),
+    # to 0.3 mm and 0.1 s. Static friction in the slip branch of the contact law (mu instead of
+    # mu') puts the rest at 52 mm; a rover that never sticks again (the slip -> stick rule
+    # broken) never comes to rest.
+    branches = [(5, 69.53, 74.36), (6, 67.61, 74.88), (6, 69.17, 74.47), (7, 78.62, 73.64)]
     sim, res = runs['nominal']
-    assert 5 <= res.bounces <= 7, f'{res.bounces} bounces: expected 5 .. 7'
     assert math.isfinite(res.rest_time_s), 'the nominal hop comes to rest'
-    assert 66.5 <= res.rest_x_m * 1e3 <= 79.5, f'rest at {res.rest_x_m * 1e3:.2f} mm'
-    assert 73.4 <= res.rest_time_s <= 75.1, f'rest at {res.rest_time_s:.2f} s'
+    got = (res.bounces, res.rest_x_m * 1e3, res.rest_time_s)
+    assert any(got[0] == b and abs(got[1] - x) <= 0.3 and abs(got[2] - t) <= 0.1 for b, x, t in branches), \
+        f'{got[0]} bounces, rest at {got[1]:.2f} mm, {got[2]:.2f} s: none of the measured branches {branches}'
 
 
 def test_converged_nominal_hop_at_rtol_1e_9():

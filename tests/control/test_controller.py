@@ -886,3 +886,14 @@ def test_without_a_resting_estimate_a_due_hop_starts_at_once():
     r.ground()
     _queue_when_settled(r)
     assert r.ground().state == S.HOP
+
+
+@pytest.mark.parametrize('start', [HopStart.NOW, HopStart.AT_TIME])
+def test_now_and_at_time_goals_do_not_wait_for_the_face(start):
+    from deprover_control.enums import RestingAttitude
+    r = Rover()
+    r.ground(resting=RestingAttitude.UNKNOWN)
+    ok, why = r.core.request_hop(HopMode.TORQUE, HOP_TORQUE_NM, 0.0, int(start), 0.04)
+    assert ok, why
+    states = [r.ground(resting=RestingAttitude.UNKNOWN).state for _ in range(3)]
+    assert S.HOP in states[:2], states

@@ -1,5 +1,7 @@
-"""The recorder logs each message at its own stamp (BagWriter.record): log times are sim time,
-the same on every rerun, whatever order the messages arrived in."""
+"""The recorder logs each message at its own stamp (BagWriter.record): the log times of stamped
+topics are sim time, the same on every rerun whatever order the messages arrived in; the two
+unstamped action topics (feedback, status) are logged at the latest stamp recorded so far, which
+does depend on the arrival order."""
 from __future__ import annotations
 
 from rosbags.highlevel import AnyReader

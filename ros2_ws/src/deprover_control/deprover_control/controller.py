@@ -58,8 +58,8 @@ class ControllerConfig:
     attitude_stale_s: float = spec(0.5, 'attitude estimate older than this: SAFE', 's', lo=0.0, lo_open=True)
     temperature_stale_s: float = spec(5.0, 'temperature older than this: SAFE', 's', lo=0.0, lo_open=True)
     max_hop_torque_nm: float = spec(0.1, 'largest hop torque a goal may ask for', 'N m', lo=0.0, lo_open=True)
-    resting_wait_s: float = spec(30.0, 'a due hop waits this long on the ground for the resting attitude to be '
-                                       'known, then starts anyway', 's', lo=0.0, hi=3600.0)
+    resting_wait_s: float = spec(30.0, 'a due WHEN_SETTLED hop waits this long on the ground for the resting '
+                                       'attitude to be known, then starts anyway', 's', lo=0.0, hi=3600.0)
     speed_per_sqrt_torque: float = spec(0.724, 'hop speed model v = c sqrt(T) (scripts/deprover sweep torque)',
                                         'm/s/sqrt(N m)', lo=0.0, lo_open=True)
     close_margin_s: float = spec(8.0, 'close the lid this long before the predicted landing', 's',
@@ -362,21 +362,23 @@ class ThermalControllerCore:
                                  target_x_m if mode == HopMode.TRAVERSE else math.nan))
         return True, 'accepted'
 
-    def _ready(self) -> bool:
-        """CLOSED on the ground, and the resting attitude known (the manoeuvre depends on it), or
-        waited for resting_wait_s."""
+    def _ready(self, settled: bool = False) -> bool:
+        """CLOSED on the ground; for a WHEN_SETTLED goal also the resting face known (the
+        manoeuvre depends on it), or waited for resting_wait_s. NOW and AT_TIME goals do not wait."""
         if self.state != S.CLOSED or self.phase != Phase.ON_GROUND:
             return False
-        if self.resting is None or self.resting != RestingAttitude.UNKNOWN:
+        if not settled or self.resting is None or self.resting != RestingAttitude.UNKNOWN:
             return True
         since = self.ready_since_ns if self.ready_since_ns is not None else self.now_ns
         return self.now_ns - since >= seconds_to_ns(self.cfg.resting_wait_s)
 
     def _start_due_goal(self) -> None:
         """Start the head of the queue if it is due and the rover is ready."""
-        if not self.queue or not self._ready() or self._finished is not None:
+        if not self.queue or self._finished is not None:
             return                   # (an outcome not yet output: one goal ends per output)
         head = self.queue[0]
+        if not self._ready(settled=head.start == HopStart.WHEN_SETTLED):
+            return
         if head.start == HopStart.AT_TIME and self.now_ns < head.start_ns:
             return
         self.queue.pop(0)

@@ -16,6 +16,7 @@ closing in time.
 """
 from __future__ import annotations
 
+import functools
 import math
 
 from deprover_control.rover import RoverDescription
@@ -56,6 +57,7 @@ def reach_m(rover: RoverDescription, phi_b: float, theta: float = 0.0) -> float:
     return -min(z for _, z in corners_about_com(rover, phi_b, theta))
 
 
+@functools.lru_cache(maxsize=16)
 def closed_radii_m(rover: RoverDescription) -> tuple[float, float]:
     """(smallest, largest) depth of the closed rover's lowest corner over all pitches [m]: the
     distance from the centre of mass to the nearest face and to the farthest corner."""

@@ -18,4 +18,4 @@ float64 liftoff_vz_mps          # estimated centre-of-mass velocity at lift-off,
 float64 time_to_landing_s       # predicted time until touchdown; NaN if no prediction [s]
 uint32 rejected_samples         # sensor samples rejected as NaN/out of range since start [-]
 uint8 resting_attitude          # RESTING_* above: the face the closed rover rests on (accelerometer + contact switches)
-float64 resting_confidence      # posterior probability of resting_attitude; 0 when not resting [-]
+float64 resting_confidence      # posterior of resting_attitude; with UNKNOWN, the best class's (< 0.5), 0 when not resting [-]

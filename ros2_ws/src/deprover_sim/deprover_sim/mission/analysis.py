@@ -113,8 +113,8 @@ def _resting_before(rec: Recording, truth: list, start_ns: int) -> dict:
         if _stamp(m) > start_ns:
             break
         est = m
-    cls = RestingAttitude(est.resting_attitude) if est is not None and est.resting_attitude in tuple(RestingAttitude) \
-        else RestingAttitude.UNKNOWN
+    code = getattr(est, 'resting_attitude', 0)          # bags recorded before the field: UNKNOWN
+    cls = RestingAttitude(code) if code in tuple(RestingAttitude) else RestingAttitude.UNKNOWN
     last = None
     for m in truth:
         if _stamp(m) > start_ns:
@@ -128,7 +128,7 @@ def _resting_before(rec: Recording, truth: list, start_ns: int) -> dict:
             if code is not None and 0 <= int(code) < len(MANOEUVRES):
                 manoeuvre = MANOEUVRES[int(code)]
     return {'resting_attitude_before': cls.name,
-            'resting_confidence_before': float(est.resting_confidence) if est is not None else 0.0,
+            'resting_confidence_before': float(getattr(est, 'resting_confidence', 0.0)),
             'resting_attitude_truth': true_face, 'manoeuvre': manoeuvre}
 
 

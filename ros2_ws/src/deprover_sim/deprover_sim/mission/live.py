@@ -121,8 +121,9 @@ class LiveLink:
         return 0.0 if math.isnan(t) else t
 
     def sim_ended(self) -> bool:
-        """The plant reached its sim-time limit (its SIMULATION_END event came)."""
-        return self.sim_end_s is not None
+        """The plant reached its sim-time limit: its SIMULATION_END event came, or (should the
+        event be lost) its heartbeat says so."""
+        return self.sim_end_s is not None or self.plant.get('finished') == 'true'
 
     def wait_plant_beat(self, timeout_s: float = 3.0) -> bool:
         """Spin until the plant's next heartbeat (fresh x, T and sim time); False on timeout."""

@@ -340,6 +340,9 @@ class Mission:
                                             if self.tick_wall_s else None)})
             if self.traverse:
                 summary.update(traverse_figures(self.bag, summary, self.cfg.target_x_m, TARGET_TOLERANCE_M))
+                code, why = self._traverse_verdict(code, why, summary)
+                summary.update({'exit_code': code, 'end_reason': why})
+                self.say(f'[mission] {why}')
             summary['plots'] = plot(self.bag, self.out / 'plots')
             (self.out / 'summary.json').write_text(json.dumps(summary, indent=2, default=float))
             self.say(format_summary(summary))
@@ -439,14 +442,12 @@ class Mission:
                 if not res.success:
                     failures.append(f'hop {k + 1}: {res.reason}')
                 done, t_last = k + 1, time.monotonic()
-                if cfg.target_distance_m > 0 and link.wait_plant_beat() and \
+                if cfg.target_distance_m > 0 and not self.traverse and link.wait_plant_beat() and \
                         abs(link.com_x() - start_x) >= cfg.target_distance_m:
                     self._end(failures, f'target distance {cfg.target_distance_m:g} m reached after {done} hops')
-                if self.traverse and link.wait_plant_beat():
-                    x = link.com_x()
-                    self.say(f'[mission] traverse: x = {x:+.3f} m after {done} hops (target {cfg.target_x_m:+.3f} m)')
-                    if abs(x - cfg.target_x_m) <= TARGET_TOLERANCE_M:
-                        self._end(failures, f'target x = {cfg.target_x_m:g} m reached after {done} hops')
+                if self.traverse:
+                    self.say(f'[mission] traverse: onboard estimate x = {res.landing_x_m:+.3f} m after goal {done} '
+                             f'(target {cfg.target_x_m:+.3f} m)')
             if done < len(goals):
                 self._sim_limit(link, done, len(goals))
             if time.monotonic() - last_print > 2.0:
@@ -455,9 +456,6 @@ class Mission:
                          f'T = {link.temperature_c():6.2f} degC  state {link.state_name()}')
             if time.monotonic() - t_last > cfg.hop_timeout_s:
                 raise Stop(1, f'hop {done + 1}: no result within {cfg.hop_timeout_s} s of wall time')
-        if self.traverse:
-            raise Stop(1, f'target x = {cfg.target_x_m:g} m not reached in {len(goals)} hops '
-                          f'(x = {link.com_x():+.3f} m)')
         # the run ends at the sim-time limit, a defined tick: the bag is a function of the scenario
         while not link.sim_ended():
             link.spin(0.05)
@@ -466,6 +464,14 @@ class Mission:
         self.tick_wall_s = time.monotonic() - self.ticking_since
         link.spin(END_QUIET_S)                 # the last tick's messages reach the recorder
         self._end(failures, f'mission complete: {len(goals)} hops, {cfg.duration_s:g} s of sim time')
+
+    def _traverse_verdict(self, code: int, why: str, summary: dict) -> tuple[int, str]:
+        """A traverse succeeds when the true final position (the bag's, at the sim-time limit:
+        the same on every rerun) is within TARGET_TOLERANCE_M of the target."""
+        target, final, hops = self.cfg.target_x_m, summary['final_x_m'], len(summary.get('hops', []))
+        if summary['reached_target']:
+            return code, f'{why}; target x = {target:g} m reached after {hops} hops (x = {final:+.3f} m)'
+        return code or 1, f'{why}; target x = {target:g} m not reached in {hops} hops (x = {final:+.3f} m)'
 
     @staticmethod
     def _end(failures: list[str], why: str) -> None:
@@ -516,9 +522,10 @@ def run(config: Path | None, out: Path | None, hops: int | None, duration: float
         if not 0 <= seed < 2 ** 31:
             raise UsageError(f'--seed = {seed} is outside the allowed range [0, 2^31)')
         cfg.seed = seed
-    if math.isfinite(cfg.target_x_m) and duration is None:
-        cfg.duration_s = max(cfg.duration_s, cfg.max_hops * TRAVERSE_S_PER_HOP)
-        cfg.target_distance_m = 0.0          # the traverse decides when to stop
+    if math.isfinite(cfg.target_x_m):
+        cfg.target_distance_m = 0.0          # a traverse runs to its sim-time limit and judges the end
+        if duration is None:
+            cfg.duration_s = max(cfg.duration_s, cfg.max_hops * TRAVERSE_S_PER_HOP)
     cfg.realtime = cfg.realtime or realtime
     cfg.composed = cfg.composed or composed
     out = Path(out) if out else Path(os.environ.get('DEPROVER_ROOT', '.')) / 'out' / time.strftime('mission-%Y%m%d-%H%M%S')

@@ -153,7 +153,7 @@ class BagWriter:
     def record(self, topic: str, data: bytes) -> None:
         """Write one received message, logged at its own stamp (sim time: the same log times on
         every rerun), or, for a type without a leading stamp (the action's feedback and status),
-        at the latest stamp recorded."""
+        at the latest stamp recorded (that one depends on the arrival order across topics)."""
         if self.stamped[topic]:
             t_ns = cdr_stamp_ns(data)
             self.latest_stamp_ns = max(self.latest_stamp_ns, t_ns)
