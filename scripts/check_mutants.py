@@ -273,8 +273,11 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant('landing_open_lid_uses_closed_reach', CTL + 'landing.py',
            'if not closed and math.isfinite(theta):', 'if False:',
            ('tests/control/test_landing.py',), 'an open lid reaching out is not allowed for'),
+    Mutant('traverse_wrong_face_direction', CTL + 'traverse.py',
+           'if face in laws and direction * remaining > 0:', 'if face in laws:',
+           ('tests/control/test_traverse.py',), 'deploys even when the face moves away from the target'),
     Mutant('controller_hop_ignores_resting', CTL + 'controller.py',
-           'if self.resting is None or self.resting != RestingAttitude.UNKNOWN:',
+           'if not settled or self.resting is None or self.resting != RestingAttitude.UNKNOWN:',
            'if True:',
            k(C_CTL, expr='resting'), 'a hop starts before the face is known'),
 )
