@@ -26,7 +26,8 @@ def _write(tmp: Path, doc) -> Path:
 
 
 def _node_pids() -> set[int]:
-    out = subprocess.run(['pgrep', '-f', 'ros2_ws/install/deprover_'], capture_output=True, text=True)
+    """Node processes of this checkout (another checkout's missions on the machine are not ours)."""
+    out = subprocess.run(['pgrep', '-f', f'{REPO}/ros2_ws/install/deprover_'], capture_output=True, text=True)
     return {int(p) for p in out.stdout.split()}
 
 
@@ -152,7 +153,10 @@ def test_a_node_killed_mid_mission_leaves_a_valid_bag_and_names_the_node(tmp_pat
     try:
         _read_until(proc, 'goal(s) queued', 120)
         time.sleep(2.0)
-        pids = subprocess.run(['pgrep', '-f', 'lib/deprover_control/motor_driver'], capture_output=True, text=True)
+        # this mission's driver only (its params file is in `out`): never another run's
+        pids = subprocess.run(['pgrep', '-f', f'lib/deprover_control/motor_driver .*{out}/params.yaml'],
+                              capture_output=True, text=True)
+        assert pids.stdout.split(), 'the mission\'s motor_driver process'
         for pid in pids.stdout.split():
             os.kill(int(pid), signal.SIGKILL)
         rest, _ = proc.communicate(timeout=120)
