@@ -288,8 +288,16 @@ def test_a_traverse_that_runs_out_of_hops_fails_and_says_where_it_got(tmp_path):
 
 
 @pytest.mark.parametrize('args, field', [(['--target-x', 'nan'], '--target-x'), (['--target-x', '1e9'], '--target-x'),
-                                         (['--max-hops', '0'], '--max-hops'), (['--seed', '-5'], '--seed')])
+                                         (['--max-hops', '0'], '--max-hops'), (['--seed', '-5'], '--seed'),
+                                         (['--max-hops', '3'], 'needs --target-x')])
 def test_bad_traverse_flags_are_one_line_naming_the_flag(args, field, tmp_path):
     run = subprocess.run([CLI, 'mission', *args, '--out', str(tmp_path / 'out')], capture_output=True, text=True,
                          timeout=60)
     assert run.returncode == 2 and field in run.stderr and 'Traceback' not in run.stderr, run.stderr
+
+
+def test_a_nan_target_in_the_mission_file_is_refused(tmp_path):
+    cfg = _write(tmp_path, 'mission:\n  target_x_m: .nan\n')
+    run = subprocess.run([CLI, 'mission', '--config', str(cfg), '--out', str(tmp_path / 'out')], capture_output=True,
+                         text=True, timeout=60)
+    assert run.returncode == 2 and 'target_x_m' in run.stderr and 'Traceback' not in run.stderr, run.stderr

@@ -94,6 +94,9 @@ def load_mission(path: Path | None) -> MissionConfig:
             value = float(value)
         if not isinstance(value, want) or (want is int and isinstance(value, bool)):
             raise UsageError(f'mission file {path}: "{key}" = {value!r} must be of type {want.__name__}')
+        if key == 'target_x_m' and not math.isfinite(value):       # NaN is the internal "no traverse"
+            raise UsageError(f'mission file {path}: "target_x_m" = {value!r} is outside the allowed range '
+                             f'[-1e4, 1e4] m (leave it out for no traverse)')
         setattr(cfg, key, value)
     _validate(cfg, path)
     return cfg
@@ -515,6 +518,8 @@ def run(config: Path | None, out: Path | None, hops: int | None, duration: float
             raise UsageError(f'--target-x = {target_x!r} m is outside the allowed range [-1e4, 1e4]')
         cfg.target_x_m = float(target_x)
     if max_hops is not None:
+        if target_x is None and not math.isfinite(cfg.target_x_m):
+            raise UsageError('--max-hops = {} needs --target-x (it is the budget of a traverse)'.format(max_hops))
         if not 1 <= max_hops <= 1000:
             raise UsageError(f'--max-hops = {max_hops} is outside the allowed range [1, 1000]')
         cfg.max_hops = max_hops
