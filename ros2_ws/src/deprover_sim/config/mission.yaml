@@ -4,7 +4,7 @@
 mission:
   name: daytime-traverse
   hops: 3                      # Hop goals, one after the other (each once the rover has settled)
-  target_distance_m: 1.0       # stop early once the rover is this far from the start [m]; 0: none
+  target_distance_m: 1.0       # report whether the rover got this far from its start [m]; 0: none
   hop_torque_nm: 0.001         # Table 2 torque
   duration_s: 400.0            # sim-time limit [s]
   realtime: false              # lockstep (fast, deterministic); true: paced to the wall clock

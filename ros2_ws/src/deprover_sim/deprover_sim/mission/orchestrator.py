@@ -45,7 +45,7 @@ TRAVERSE_S_PER_HOP = 600.0     # a traverse's default sim-time limit per allowed
 class MissionConfig:
     name: str = 'daytime-traverse'
     hops: int = 3
-    target_distance_m: float = 0.0
+    target_distance_m: float = 0.0                 # report whether the rover got this far from its start
     hop_torque_nm: float = 1e-3
     duration_s: float = 400.0
     realtime: bool = False
@@ -341,6 +341,15 @@ class Mission:
                             'tick_wall_s': self.tick_wall_s, 'composed': self.cfg.composed,
                             'ticks_per_s': (summary.get('message_counts', {}).get('/imu', 0) / self.tick_wall_s
                                             if self.tick_wall_s else None)})
+            if self.cfg.target_distance_m > 0 and not self.traverse:
+                # judged at the sim-time limit from the bag (an early stop read x at a wall-clock moment)
+                got = abs(summary['distance_travelled_m'])
+                reached = got >= self.cfg.target_distance_m
+                why = (f'{why}; target distance {self.cfg.target_distance_m:g} m '
+                       f'{"reached" if reached else "not reached"} ({got:.3f} m)')
+                summary.update({'target_distance_m': self.cfg.target_distance_m, 'target_distance_reached': reached,
+                                'end_reason': why})
+                self.say(f'[mission] {why}')
             if self.traverse:
                 summary.update(traverse_figures(self.bag, summary, self.cfg.target_x_m, TARGET_TOLERANCE_M))
                 code, why = self._traverse_verdict(code, why, summary)
@@ -430,7 +439,6 @@ class Mission:
             raise Stop(1, f'scheduling: {why}')
         self.say(f'[mission] {len(goals)} hop goal(s) queued: ' + ', '.join(
             f'at {g.start_time_s:g} s' if g.start == HopStart.AT_TIME else 'when settled' for g in goals))
-        start_x = link.com_x()
         link.start()
         self.ticking_since = time.monotonic()
         done, failures, last_print, t_last = 0, [], 0.0, time.monotonic()
@@ -445,9 +453,6 @@ class Mission:
                 if not res.success:
                     failures.append(f'hop {k + 1}: {res.reason}')
                 done, t_last = k + 1, time.monotonic()
-                if cfg.target_distance_m > 0 and not self.traverse and link.wait_plant_beat() and \
-                        abs(link.com_x() - start_x) >= cfg.target_distance_m:
-                    self._end(failures, f'target distance {cfg.target_distance_m:g} m reached after {done} hops')
                 if self.traverse:
                     self.say(f'[mission] traverse: onboard estimate x = {res.landing_x_m:+.3f} m after goal {done} '
                              f'(target {cfg.target_x_m:+.3f} m)')
