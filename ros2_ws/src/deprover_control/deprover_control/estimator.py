@@ -40,18 +40,13 @@ from deprover_control.events import CoreEvent
 from deprover_control.landing import predict_touchdown_s, reach_m
 from deprover_control.params import DEG, check_fields, spec
 from deprover_control.resting import UNKNOWN_REST, RestingEstimate, classify, face_corners
-from deprover_control.rover import RoverDescription
+from deprover_control.rover import RoverDescription, rotate, wrap_pi
 from deprover_control.units import NS_PER_S
 
 TWO_PI = 2.0 * math.pi
 INITIAL_BIAS_STD_RADPS = 5e-3      # prior std of the gyro bias
 STILL_RESET_S = 0.5                # still this long: the velocity integrator is reset to zero
 CLOSED_HINGE_RAD = math.radians(3.0)   # the lid this near its stop: the rover spins as one body
-
-
-def wrap_pi(a: float) -> float:
-    """Angle wrapped to (-pi, pi] [rad]."""
-    return -((-a + math.pi) % TWO_PI - math.pi)
 
 
 @dataclass(frozen=True)
@@ -110,11 +105,6 @@ class Estimate:
 
 def _finite(*vals: float) -> bool:
     return all(isinstance(v, (int, float)) and math.isfinite(v) for v in vals)
-
-
-def _rot(phi: float, v: tuple[float, float]) -> tuple[float, float]:
-    c, s = math.cos(phi), math.sin(phi)
-    return (c * v[0] - s * v[1], s * v[0] + c * v[1])
 
 
 class AttitudeEstimatorCore:
@@ -238,7 +228,7 @@ class AttitudeEstimatorCore:
                             hinge: tuple[float, float] | None) -> None:
         if self.phase != Phase.ON_GROUND:
             return
-        fx, fz = _rot(self.x[0], accel_b)
+        fx, fz = rotate(self.x[0], accel_b)
         self.v_b += np.array([fx, fz - self.cfg.gravity_mps2]) * dt
         hinge_rate = abs(hinge[1]) if hinge is not None else 0.0
         if abs(gyro - self.x[1]) < self.cfg.still_rate_radps and hinge_rate < self.cfg.still_rate_radps:
@@ -268,8 +258,8 @@ class AttitudeEstimatorCore:
         phi_b, w_b = self.x[0], self.rate
         theta, thd = hinge
         phi_a, w_a = phi_b - theta, w_b - thd
-        ub = _rot(phi_b, rover.hinge_in_b)
-        ua = _rot(phi_a, rover.hinge_in_a)
+        ub = rotate(phi_b, rover.hinge_in_b)
+        ua = rotate(phi_a, rover.hinge_in_a)
         dvx = -w_b * ub[1] + w_a * ua[1]
         dvz = w_b * ub[0] - w_a * ua[0]
         frac = self.cfg.mass_fraction_a

@@ -19,15 +19,10 @@ from __future__ import annotations
 import functools
 import math
 
-from deprover_control.rover import RoverDescription
+from deprover_control.rover import RoverDescription, rotate
 
 BRACKET_SAMPLES = 64         # sub-intervals scanned for the first crossing, then bisection
 BISECTIONS = 40
-
-
-def _rot(phi: float, v: tuple[float, float]) -> tuple[float, float]:
-    c, s = math.cos(phi), math.sin(phi)
-    return (c * v[0] - s * v[1], s * v[0] + c * v[1])
 
 
 def _body_corners(w: float, h: float) -> list[tuple[float, float]]:
@@ -39,15 +34,15 @@ def corners_about_com(rover: RoverDescription, phi_b: float, theta: float) -> li
     B at pitch phi_b and the hinge at theta (phi_A = phi_B - theta) [m]."""
     phi_a = phi_b - theta
     sa, sb = rover.hinge_in_a, rover.hinge_in_b
-    hinge_b = _rot(phi_b, sb)
-    hinge_a = _rot(phi_a, sa)
+    hinge_b = rotate(phi_b, sb)
+    hinge_a = rotate(phi_a, sa)
     p_a = (hinge_b[0] - hinge_a[0], hinge_b[1] - hinge_a[1])        # A's centre relative to B's
     frac = rover.mass_a_kg / rover.mass_kg
     com = (frac * p_a[0], frac * p_a[1])
     out = []
     for centre, phi, h in ((p_a, phi_a, rover.height_a_m), ((0.0, 0.0), phi_b, rover.height_b_m)):
         for c in _body_corners(rover.width_m, h):
-            r = _rot(phi, c)
+            r = rotate(phi, c)
             out.append((centre[0] + r[0] - com[0], centre[1] + r[1] - com[1]))
     return out
 

@@ -19,7 +19,7 @@ import math
 from dataclasses import dataclass
 
 from deprover_control.enums import RestingAttitude
-from deprover_control.rover import RoverDescription
+from deprover_control.rover import RoverDescription, wrap_pi
 
 CONTACT_MATCH = 0.95        # P(the closed switches all lie on the face | resting on that face)
 CONTACT_MISMATCH = 0.01     # P(some closed switch lies off the face | resting on that face)
@@ -54,10 +54,6 @@ def face_corners(rover: RoverDescription) -> dict[RestingAttitude, frozenset[int
     return out
 
 
-def _wrap(a: float) -> float:
-    return math.atan2(math.sin(a), math.cos(a))
-
-
 @dataclass(frozen=True)
 class RestingEstimate:
     attitude: RestingAttitude
@@ -77,7 +73,7 @@ swings (deploy B, A on the ground), or the rover is tipped or thrown off its sid
 def nearest_face(pitch_rad: float) -> RestingAttitude:
     """The face whose resting pitch is nearest to phi_B (for truth-side checks) [rad]."""
     def err(c: RestingAttitude) -> float:
-        return abs(math.atan2(math.sin(pitch_rad - NOMINAL_PITCH_RAD[c]), math.cos(pitch_rad - NOMINAL_PITCH_RAD[c])))
+        return abs(wrap_pi(pitch_rad - NOMINAL_PITCH_RAD[c]))
     return min(NOMINAL_PITCH_RAD, key=err)
 
 
@@ -96,7 +92,7 @@ def classify(mean_accel_b: tuple[float, float], samples: int, accel_std_mps2: fl
     sigma = math.hypot(accel_std_mps2 / (gravity_mps2 * math.sqrt(samples)), tilt_std_rad)
     like = {}
     for cls, phi in NOMINAL_PITCH_RAD.items():
-        accel = math.exp(-0.5 * (_wrap(pitch - phi) / sigma) ** 2)
+        accel = math.exp(-0.5 * (wrap_pi(pitch - phi) / sigma) ** 2)
         contact = CONTACT_MATCH if closed <= faces[cls] else CONTACT_MISMATCH
         like[cls] = accel * contact
     total = sum(like.values()) + OTHER

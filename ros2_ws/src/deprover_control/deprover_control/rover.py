@@ -15,6 +15,17 @@ from deprover_control.params import DEG, GEES, check_fields, spec
 from deprover_control.units import NS_PER_S, escape_velocity_mps
 
 
+def wrap_pi(a: float) -> float:
+    """Angle wrapped to (-pi, pi] [rad]."""
+    return -((-a + math.pi) % (2.0 * math.pi) - math.pi)
+
+
+def rotate(phi: float, v: tuple[float, float]) -> tuple[float, float]:
+    """The X-Z vector v turned by the pitch phi (body frame -> world frame) [rad, any unit]."""
+    c, s = math.cos(phi), math.sin(phi)
+    return (c * v[0] - s * v[1], s * v[0] + c * v[1])
+
+
 def hinge_offsets(width_m: float, height_a_m: float, height_b_m: float
                   ) -> tuple[tuple[float, float], tuple[float, float]]:
     """Body-frame offsets of the hinge P1 from each centre of mass: s_A = (r/2, -h_A/2) and
