@@ -329,7 +329,7 @@ def test_the_hop_succeeds_iff_the_hinge_was_closed_at_touchdown(hinge, success):
     r.ground(hinge_rad=hinge)                        # touchdown: the hinge angle that counts
     t_touchdown = r.t
     for _ in range(SETTLE_NS // TICK_NS):
-        r.ground(hinge_rad=0.0)                      # closing later does not change the outcome
+        r.ground(hinge_rad=0.0, position_x_m=0.123)  # closing later does not change the outcome
     assert r.core.state == S.CLOSED
     (outcome,) = r.hops
     assert outcome.success is success
@@ -338,7 +338,7 @@ def test_the_hop_succeeds_iff_the_hinge_was_closed_at_touchdown(hinge, success):
     flight_s = (t_touchdown - t_liftoff) / NS_PER_S
     assert outcome.flight_time_s == pytest.approx(flight_s, rel=1e-12)
     assert outcome.liftoff_speed_mps == pytest.approx(0.05, rel=1e-12)
-    assert outcome.landing_x_m == pytest.approx(0.03 * flight_s, rel=1e-12)
+    assert outcome.landing_x_m == 0.123                # the estimator's dead-reckoned x when it settled
 
 
 def test_hops_completed_counts_each_settled_hop():

@@ -32,7 +32,9 @@ def test_the_estimator_finds_the_face_the_plant_rests_on(cls):
     for k in range(100):                       # 2 s at 50 Hz: settle, then be still
         plant.step(0.0, False, TICK_NS)
         gyro, accel = plant.imu()
-        out = est.step(plant.t_ns, gyro, accel, plant.contact_switches(), plant.encoder(0.02)[:2])
+        sun_angle, _, visible = plant.sun_sensor()
+        out = est.step(plant.t_ns, gyro, accel, plant.contact_switches(), plant.encoder(0.02)[:2],
+                       (sun_angle, visible))
     assert out.phase == Phase.ON_GROUND
     assert out.resting.attitude == cls, out.resting
     assert out.resting.confidence > 0.95

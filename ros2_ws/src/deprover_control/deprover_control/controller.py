@@ -132,6 +132,7 @@ class Inputs:
     hinge_rate_radps: float | None = None
     resting: RestingAttitude | None = None      # None: no resting estimate (a hop does not wait for one)
     resting_confidence: float = 0.0
+    position_x_m: float = math.nan              # the estimator's dead-reckoned centre-of-mass x [m]
 
 
 @dataclass
@@ -213,7 +214,7 @@ class ThermalControllerCore:
         self.liftoff_ns: int | None = None
         self.touchdown_ns: int | None = None
         self.ground_since_ns: int | None = None
-        self.landing_x = 0.0
+        self.position_x = 0.0                    # the estimator's last dead-reckoned x [m]
         self.hinge_at_touchdown = math.nan
         self.hops_completed = 0
         self.liftoff_v = (math.nan, math.nan)
@@ -255,7 +256,7 @@ class ThermalControllerCore:
         flight = ((self.touchdown_ns - self.liftoff_ns) / NS_PER_S
                   if self.touchdown_ns is not None and self.liftoff_ns is not None else math.nan)
         speed = math.hypot(*self.liftoff_v) if all(map(math.isfinite, self.liftoff_v)) else math.nan
-        self._pending_hop = HopOutcome(success, flight, speed, self.landing_x, reason)
+        self._pending_hop = HopOutcome(success, flight, speed, self.position_x, reason)
         self._finished, self.active = self.active, None
         self._event(Severity.ACTIVITY_HI, EventCode.HOP_FINISHED, f'hop finished: {reason}', success=float(success),
                     flight_time_s=flight, liftoff_speed_mps=speed)
@@ -387,10 +388,10 @@ class ThermalControllerCore:
         face = self.resting if self.resting is not None else RestingAttitude.UNKNOWN
         torque, plan_why, manoeuvre = head.torque_nm, '', MANOEUVRE_BY_FACE[face]
         if math.isfinite(head.target_x_m):
-            plan = plan_hop(self.cfg.traverse, face, self.landing_x, head.target_x_m, self.cfg.rover.gravity_mps2,
+            plan = plan_hop(self.cfg.traverse, face, self.position_x, head.target_x_m, self.cfg.rover.gravity_mps2,
                             self.traverse_safe_torque_nm())
             if plan.torque_nm <= 0.0:              # arrived by the estimate: the goal ends without a hop
-                self._pending_hop = HopOutcome(True, 0.0, 0.0, self.landing_x, plan.reason)
+                self._pending_hop = HopOutcome(True, 0.0, 0.0, self.position_x, plan.reason)
                 self._finished, self.active = self.active, None
                 self._event(Severity.ACTIVITY_HI, EventCode.HOP_FINISHED, f'hop finished: {plan.reason}',
                             success=1.0, flight_time_s=0.0, liftoff_speed_mps=0.0)
@@ -404,7 +405,7 @@ class ThermalControllerCore:
                     f'hop started: {torque:.4g} N m, resting {face.name} '
                     f'({self.resting_confidence:.2f}): {manoeuvre}{plan_why}',
                     queue_position=0, torque_nm=torque, resting_attitude=int(face),
-                    resting_confidence=self.resting_confidence, estimated_x_m=self.landing_x,
+                    resting_confidence=self.resting_confidence, estimated_x_m=self.position_x,
                     manoeuvre_code=MANOEUVRES.index(manoeuvre))
         self._go(S.HOP, f'hop goal accepted: {torque:.4g} N m')
 
@@ -519,6 +520,8 @@ class ThermalControllerCore:
         self.last_ttl_s = x.time_to_landing_s
         if x.resting is not None:
             self.resting, self.resting_confidence = x.resting, x.resting_confidence
+        if math.isfinite(x.position_x_m):
+            self.position_x = x.position_x_m
         on_ground_closed = self.state == S.CLOSED and x.phase == Phase.ON_GROUND
         if not on_ground_closed:
             self.ready_since_ns = None
@@ -538,8 +541,6 @@ class ThermalControllerCore:
         if touchdown and self.touchdown_ns is None and self.liftoff_ns is not None:
             self.touchdown_ns = self.now_ns
             self.hinge_at_touchdown = self.last_hinge
-            if all(map(math.isfinite, self.liftoff_v)):
-                self.landing_x += self.liftoff_v[0] * (self.touchdown_ns - self.liftoff_ns) / NS_PER_S
         if self.state == S.HOP:
             if self.phase == Phase.IN_FLIGHT:
                 self._flight_law(x, 'lift-off')

@@ -5,7 +5,8 @@ the gyro bias). Prediction with the gyro: theta += (omega_meas - b_g) dt, proces
 gyro's white noise and a bias random walk; update with the sun sensor, which measures the sun's
 direction in B's frame: theta_R = alpha_sun - beta_meas (alpha_sun, the sun's direction
 projected on the X-Z plane, is known from the ephemeris / configuration). Innovations are
-wrapped to (-pi, pi].
+wrapped to (-pi, pi]. A first sun sample beyond 3 sigma of the prior replaces the prior
+attitude (initial alignment).
 
 Phase: ON_GROUND while any contact switch is closed, IN_FLIGHT once none has been closed for
 `debounce_ticks` consecutive ticks (lift-off time = the first open tick), and back ON_GROUND at
@@ -18,6 +19,15 @@ rotated to the world with the estimated attitude and integrated with gravity add
 v_B += (R(theta) f + g) dt, reset to zero while the rover is still. At lift-off the system
 centre-of-mass velocity follows from the hinge kinematics (encoder):
 v_com = v_B + m_A / M (v_A - v_B), v_A - v_B = omega_B perp(u_B) - omega_A perp(u_A).
+The accelerometer sample is the mean specific force over the sample interval (a delta-velocity
+IMU, docs/ICD.md), so integrating it is exact across impacts shorter than a tick; it is rotated
+with the attitude at the middle of the interval.
+
+Position (`position_x_m`, the system centre of mass's x from the start point): dead reckoning
+through everything -- in flight the ballistic x = x_liftoff + v_x t; on the ground (bounces,
+rolling, sliding) the centre-of-mass velocity above, integrated (trapezoid); nothing while still.
+At touchdown B's velocity restarts from the ballistic centre-of-mass velocity at the start of the
+touchdown sample less the spin's share (the inverse of the hinge kinematics).
 Time to landing (`landing.predict_touchdown_s`): from the lift-off velocity, the centre of mass's
 height above the lowest corner at lift-off and the geometry of the closed rover: with the lid
 closed (|theta| < CLOSED_HINGE_RAD), when its lowest corner, spinning at the estimated rate, meets
@@ -60,6 +70,8 @@ class EstimatorConfig:
     debounce_ticks: int = spec(2, 'ticks with every contact switch open before IN_FLIGHT', lo=1, hi=100)
     still_rate_radps: float = spec(2e-3, 'below this (gyro and hinge) the rover is still', 'rad/s',
                                    lo=0.0, lo_open=True)
+    still_accel_fraction: float = spec(0.1, 'and the specific force within this fraction of g of the ground\'s '
+                                       'reaction (a sliding rover decelerates at mu\' g)', lo=0.0, hi=1.0, lo_open=True)
     accel_noise_std: float = spec(2e-5, 'accelerometer white noise (filter model)', 'm/s^2', lo=0.0)
     rest_tilt_std_rad: float = spec(5.0, 'allowance for the ground tilting a resting face', edge=DEG,
                                     lo=0.0, hi=45.0, lo_open=True)
@@ -100,6 +112,7 @@ class Estimate:
     resting: RestingEstimate = UNKNOWN_REST
     liftoff_event: bool = False
     touchdown_event: bool = False
+    position_x_m: float = 0.0        # dead-reckoned centre-of-mass x from the start [m]
     events: list[CoreEvent] = field(default_factory=list)
 
 
@@ -130,6 +143,11 @@ class AttitudeEstimatorCore:
         self.contacts: list[bool] = []
         self.hinge: tuple[float, float] | None = None
         self.liftoff_height_m = math.nan       # centre of mass above the lowest corner at lift-off
+        self.aligned = False                   # a sun sample has been fused
+        self.x_com = 0.0                       # dead-reckoned centre-of-mass x from the start [m]
+        self.vx_com = 0.0                      # its velocity at the last sample [m/s]
+        self._open_v = (math.nan, math.nan)    # centre-of-mass velocity at the first open sample [m/s]
+        self._share = (0.0, 0.0)               # v_com - v_B at the last sample [m/s]
 
     def step(self, stamp_ns: int, gyro_radps: float, accel_b: tuple[float, float], contacts: list[bool] | None,
              hinge: tuple[float, float] | None, sun: tuple[float, bool] | None = None) -> Estimate:
@@ -156,13 +174,17 @@ class AttitudeEstimatorCore:
                 self.rejected += 1
         if hinge is not None:
             self.hinge = hinge
-        liftoff, touchdown = self._phase(stamp_ns, contacts)
+        liftoff, touchdown = self._phase(stamp_ns, contacts, dt)
         if imu_ok and dt > 0:
             self._integrate_velocity(dt, accel_b, gyro_radps, hinge)
+        if self.open_count == 1:
+            self._open_v = self._com_velocity(hinge)     # at the first open sample: the lift-off velocity
         if liftoff:
-            self.liftoff_v = self._com_velocity(hinge)
+            self.liftoff_v = self._open_v
             theta = self.hinge[0] if self.hinge is not None else 0.0
             self.liftoff_height_m = reach_m(self.cfg.rover, float(self.x[0]), theta)
+        self._dead_reckon(dt, hinge)
+        self._share = self._spin_share(self.hinge)
         est = self._estimate(stamp_ns, liftoff, touchdown)
         if self.rejected > rejected_before:
             est.events.append(CoreEvent.of(
@@ -190,13 +212,21 @@ class AttitudeEstimatorCore:
         z = (self.cfg.sun_angle_world_rad - beta_rad) % TWO_PI
         innov = wrap_pi(z - self.x[0])
         s = self.p[0, 0] + self.cfg.sun_noise_std_rad ** 2
+        if not self.aligned and innov * innov > 9.0 * s:
+            # the first sun sample contradicts the prior: take the attitude from it (initial
+            # alignment) rather than let one huge innovation pull the gyro bias
+            self.x[0] = z
+            self.p[0, 0], self.p[0, 1], self.p[1, 0] = self.cfg.sun_noise_std_rad ** 2, 0.0, 0.0
+            self.aligned = True
+            return
+        self.aligned = True
         k = self.p[:, 0] / s
         self.x = self.x + k * innov
         self.x[0] %= TWO_PI
         self.p = self.p - np.outer(k, self.p[0, :])
 
     # ------------------------------------------------------------------ phase and velocity
-    def _phase(self, stamp_ns: int, contacts: list[bool] | None) -> tuple[bool, bool]:
+    def _phase(self, stamp_ns: int, contacts: list[bool] | None, dt: float) -> tuple[bool, bool]:
         if contacts is None:
             return False, False
         self.contacts = list(contacts)
@@ -219,19 +249,27 @@ class AttitudeEstimatorCore:
             # the switches latch any contact within the tick: one closed tick is a touchdown
             self.phase = Phase.ON_GROUND
             if self.liftoff_ns is not None and all(map(math.isfinite, self.liftoff_v)):
-                t_f = (stamp_ns - self.liftoff_ns) / NS_PER_S
-                self.v_b = np.array([self.liftoff_v[0], self.liftoff_v[1] - self.cfg.gravity_mps2 * t_f])
+                # ballistic up to the start of this sample, which holds the impact
+                t_f = max(0.0, (stamp_ns - self.liftoff_ns) / NS_PER_S - dt)
+                dvx, dvz = self._share          # the spin's share before the impact (last sample)
+                self.v_b = np.array([self.liftoff_v[0] - dvx, self.liftoff_v[1] - self.cfg.gravity_mps2 * t_f - dvz])
+                self.vx_com = self.liftoff_v[0]
             return False, True
         return False, False
 
     def _integrate_velocity(self, dt: float, accel_b: tuple[float, float], gyro: float,
                             hinge: tuple[float, float] | None) -> None:
-        if self.phase != Phase.ON_GROUND:
-            return
-        fx, fz = rotate(self.x[0], accel_b)
+        if self.phase != Phase.ON_GROUND and self.open_count != 1:
+            return          # in flight, but the first open sample (it holds the lift-off) is integrated
+        fx, fz = rotate(self.x[0] - 0.5 * gyro * dt, accel_b)
         self.v_b += np.array([fx, fz - self.cfg.gravity_mps2]) * dt
         hinge_rate = abs(hinge[1]) if hinge is not None else 0.0
-        if abs(gyro - self.x[1]) < self.cfg.still_rate_radps and hinge_rate < self.cfg.still_rate_radps:
+        # the rotated force's uncertainty grows with the attitude's (3 sigma): without the sun for
+        # long, a sliding rover cannot be told from a still one
+        g = self.cfg.gravity_mps2
+        unloaded = math.hypot(fx, fz - g) < g * (self.cfg.still_accel_fraction + 3.0 * math.sqrt(self.p[0, 0]))
+        if (abs(gyro - self.x[1]) < self.cfg.still_rate_radps and hinge_rate < self.cfg.still_rate_radps
+                and unloaded):
             self.still_s += dt
             if self.still_s > STILL_RESET_S:
                 self.v_b[:] = 0.0
@@ -250,20 +288,36 @@ class AttitudeEstimatorCore:
         return classify((sx / n, sz / n), n, self.cfg.accel_noise_std, self.cfg.rest_tilt_std_rad,
                         self.cfg.gravity_mps2, self.contacts, self.faces)
 
-    def _com_velocity(self, hinge: tuple[float, float] | None) -> tuple[float, float]:
-        """System centre-of-mass velocity from B's velocity and the hinge kinematics [m/s]."""
-        rover = self.cfg.rover
+    def _spin_share(self, hinge: tuple[float, float] | None) -> tuple[float, float]:
+        """v_com - v_B from the hinge kinematics: m_A / M (v_A - v_B) [m/s] (0 without an encoder sample)."""
         if hinge is None:
-            return float(self.v_b[0]), float(self.v_b[1])
+            return 0.0, 0.0
+        rover = self.cfg.rover
         phi_b, w_b = self.x[0], self.rate
         theta, thd = hinge
         phi_a, w_a = phi_b - theta, w_b - thd
         ub = rotate(phi_b, rover.hinge_in_b)
         ua = rotate(phi_a, rover.hinge_in_a)
-        dvx = -w_b * ub[1] + w_a * ua[1]
-        dvz = w_b * ub[0] - w_a * ua[0]
         frac = self.cfg.mass_fraction_a
-        return float(self.v_b[0] + frac * dvx), float(self.v_b[1] + frac * dvz)
+        return frac * (-w_b * ub[1] + w_a * ua[1]), frac * (w_b * ub[0] - w_a * ua[0])
+
+    def _com_velocity(self, hinge: tuple[float, float] | None) -> tuple[float, float]:
+        """System centre-of-mass velocity from B's velocity and the hinge kinematics [m/s]."""
+        dvx, dvz = self._spin_share(hinge)
+        return float(self.v_b[0] + dvx), float(self.v_b[1] + dvz)
+
+    def _dead_reckon(self, dt: float, hinge: tuple[float, float] | None) -> None:
+        """Advance the centre of mass's x over this sample (ballistic in flight, integrated on the ground)."""
+        if dt <= 0.0:
+            return
+        if self.phase == Phase.IN_FLIGHT:
+            vx = self.liftoff_v[0] if math.isfinite(self.liftoff_v[0]) else self.vx_com
+        elif self.still_s > STILL_RESET_S:
+            vx = 0.0
+        else:
+            vx = self._com_velocity(hinge)[0]
+        self.x_com += 0.5 * (self.vx_com + vx) * dt
+        self.vx_com = vx
 
     def _estimate(self, stamp_ns: int, liftoff: bool, touchdown: bool) -> Estimate:
         p = self.p
@@ -281,4 +335,4 @@ class AttitudeEstimatorCore:
                         covariance=cov, phase=self.phase, time_since_liftoff_s=since,
                         liftoff_vx_mps=self.liftoff_v[0], liftoff_vz_mps=self.liftoff_v[1], time_to_landing_s=ttl,
                         rejected_samples=self.rejected, resting=self._resting(), liftoff_event=liftoff,
-                        touchdown_event=touchdown)
+                        touchdown_event=touchdown, position_x_m=float(self.x_com))

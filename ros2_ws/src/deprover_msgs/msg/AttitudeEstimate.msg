@@ -19,3 +19,4 @@ float64 time_to_landing_s       # predicted time until touchdown; NaN if no pred
 uint32 rejected_samples         # sensor samples rejected as NaN/out of range since start [-]
 uint8 resting_attitude          # RESTING_* above: the face the closed rover rests on (accelerometer + contact switches)
 float64 resting_confidence      # posterior of resting_attitude; with UNKNOWN, the best class's (< 0.5), 0 when not resting [-]
+float64 position_x_m            # dead-reckoned system centre-of-mass x from the start point (flights and ground motion) [m]

@@ -7,6 +7,12 @@ simulated bodies (theta_R = angle of Body B; exposure from the real hinge angle,
 for the passive rover). `imu()`, `sun_sensor()`, `encoder()`, `thermometer()` and
 `contact_switches()` sample the onboard sensors with their noise and bias.
 
+The accelerometer reports the mean specific force over the interval since its previous sample
+(a delta-velocity IMU, boxcar-averaged): f = (1/dt) integral of R(phi_B)^T (a_B - g) dt, summed
+over the integrator's steps with each step's world-frame velocity change (exact) rotated at the
+step's mid attitude. A 30 ms corner impact between two 20 ms samples is thus measured in full;
+an instantaneous sample would alias it away.
+
 Motor drive (`drive`): 'current' -- the H-bridge regulates current, so the duty is a fraction
 of the stall current and the torque follows it (a torque source; the default for the Table 2
 rover, as in section 4.2); 'voltage' -- the duty sets the armature voltage and back-EMF acts
@@ -172,6 +178,9 @@ class PlantCore:
         self._h = 1e-4
         self.path_counts = {'rest': 0, 'ballistic': 0, 'dae': 0}   # steps taken by each path
         self._thermal_mark(0.0, self.y)
+        self._dv_b = [0.0, 0.0]           # integral of B's specific force in B's frame since the last IMU sample [m/s]
+        self._dv_t = 0.0                  # the time it covers [s]
+        self._imu_mark(0.0, self.y)
         sx, _, sz = cfg.thermal.sun_vector
         self.sun_angle_world = math.atan2(sz, sx)         # sun direction projected on X-Z
         self.sun_irradiance = cfg.thermal.solar_flux_w_m2 * math.hypot(sx, sz)
@@ -202,9 +211,11 @@ class PlantCore:
         no_torque = not self.enable or self.duty == 0.0
         touched = [z < CONTACT_SWITCH_M for z in self.model.corner_heights(self.y)]
         self._thermal_mark(t0, self.y)
+        self._imu_mark(t0, self.y)
         if no_torque and self._at_rest():
             self.path_counts['rest'] += 1
             self._thermal_to(t1, self.y)
+            self._imu_to(t1, self.y)
         else:
             y, t = self.y, t0
             if no_torque and self._rigid_in_flight():
@@ -217,6 +228,7 @@ class PlantCore:
                     self._thermal_rigid(t0, self.y, t_td)
                     y, t = y_td, t_td
                     self._thermal_mark(t, y)
+                    self._imu_mark(t, y)
             else:
                 self.path_counts['dae'] += 1
             if t < t1:
@@ -225,6 +237,7 @@ class PlantCore:
                         if z < CONTACT_SWITCH_M:
                             touched[i] = True
                     self._thermal_to(t_step, y_step)
+                    self._imu_to(t_step, y_step)
 
                 res = self.dyn.integrate(t, y, t1, h0=self._h, on_step=on_step)
                 y = res.y
@@ -296,7 +309,28 @@ class PlantCore:
         """Temperature over a rigid ballistic stretch: the attitude turns at the constant spin."""
         n = max(1, math.ceil((t1 - t0) / RIGID_THERMAL_SUBSTEP_S))
         for k in range(1, n + 1):
-            self._thermal_to(t0 + (t1 - t0) * k / n, rigid_state(self.model, y0, (t1 - t0) * k / n))
+            y = rigid_state(self.model, y0, (t1 - t0) * k / n)
+            self._thermal_to(t0 + (t1 - t0) * k / n, y)
+            self._imu_to(t0 + (t1 - t0) * k / n, y)
+
+    # ---------------------------------------------------------------- accelerometer integral
+    def _imu_mark(self, t: float, y: np.ndarray) -> None:
+        self._imu_t, self._imu_v, self._imu_phi = t, (float(y[9]), float(y[10])), float(y[5])
+
+    def _imu_to(self, t: float, y: np.ndarray) -> None:
+        """Add the specific force integral from the last mark to t: B's world velocity change
+        less gravity's, rotated into B's frame at the mid attitude."""
+        dt = t - self._imu_t
+        if dt <= 0.0:
+            return
+        fx = float(y[9]) - self._imu_v[0]
+        fz = float(y[10]) - self._imu_v[1] + self.cfg.gravity_mps2 * dt
+        phi = 0.5 * (self._imu_phi + float(y[5]))
+        c, s = math.cos(phi), math.sin(phi)
+        self._dv_b[0] += c * fx + s * fz
+        self._dv_b[1] += -s * fx + c * fz
+        self._dv_t += dt
+        self._imu_mark(t, y)
 
     def _truth(self, exposure: float) -> Truth:
         y = self.y
@@ -318,12 +352,17 @@ class PlantCore:
         return value + noise.bias + (noise.std * float(self.rng.standard_normal()) if noise.std > 0 else 0.0)
 
     def imu(self) -> tuple[float, tuple[float, float]]:
-        """Gyro rate about +Y [rad/s] and accelerometer specific force in B's frame (x, z) [m/s^2]."""
+        """Gyro rate about +Y [rad/s] and the accelerometer's specific force in B's frame (x, z),
+        the mean since the previous call (the instantaneous value before any step) [m/s^2]."""
         tr = self.truth
-        phi = tr.body_b[2]
-        fx, fz = tr.accel_b_world[0], tr.accel_b_world[1] + self.cfg.gravity_mps2   # f = a - g
-        c, s = math.cos(phi), math.sin(phi)
-        bx, bz = c * fx + s * fz, -s * fx + c * fz
+        if self._dv_t > 0.0:
+            bx, bz = self._dv_b[0] / self._dv_t, self._dv_b[1] / self._dv_t
+        else:
+            phi = tr.body_b[2]
+            fx, fz = tr.accel_b_world[0], tr.accel_b_world[1] + self.cfg.gravity_mps2   # f = a - g
+            c, s = math.cos(phi), math.sin(phi)
+            bx, bz = c * fx + s * fz, -s * fx + c * fz
+        self._dv_b, self._dv_t = [0.0, 0.0], 0.0
         return (self._noisy(tr.body_b[5], self.cfg.gyro),
                 (self._noisy(bx, self.cfg.accel), self._noisy(bz, self.cfg.accel)))
 

@@ -103,7 +103,8 @@ class AttitudeEstimatorNode(Node):
                                phase=int(est.phase), time_since_liftoff_s=est.time_since_liftoff_s,
                                liftoff_vx_mps=est.liftoff_vx_mps, liftoff_vz_mps=est.liftoff_vz_mps,
                                time_to_landing_s=est.time_to_landing_s, rejected_samples=est.rejected_samples,
-                               resting_attitude=int(est.resting.attitude), resting_confidence=est.resting.confidence)
+                               resting_attitude=int(est.resting.attitude), resting_confidence=est.resting.confidence,
+                               position_x_m=est.position_x_m)
         out.header.stamp = to_stamp(tick.stamp_ns)
         self.pub.publish(out)
         self.last = est

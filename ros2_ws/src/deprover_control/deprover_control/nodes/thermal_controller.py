@@ -133,6 +133,7 @@ class ThermalControllerNode(Node):
             x.resting = (RestingAttitude(est.resting_attitude) if est.resting_attitude in tuple(RestingAttitude)
                          else RestingAttitude.UNKNOWN)
             x.resting_confidence = est.resting_confidence
+            x.position_x_m = est.position_x_m
         if joint is not None and joint.position:
             x.hinge_rad = joint.position[0]
             x.hinge_rate_radps = joint.velocity[0] if joint.velocity else None
@@ -188,7 +189,7 @@ class ThermalControllerNode(Node):
         if out.hop_finished is not None and out.hop_done is not None:
             self._resolve(out.hop_finished, out.hop_done)
         for key in out.aborted:
-            self._resolve(key, HopOutcome(False, math.nan, math.nan, self.core.landing_x, f'aborted: {out.reason}'))
+            self._resolve(key, HopOutcome(False, math.nan, math.nan, self.core.position_x, f'aborted: {out.reason}'))
 
     def _resolve(self, key: bytes, outcome: HopOutcome) -> None:
         """The goal's outcome is known: execute it now (the result goes out at once)."""
