@@ -122,3 +122,16 @@ def test_goals_that_end_at_the_target_in_one_tick_each_get_their_outcome():
         if out.hop_finished is not None:
             finished.append(out.hop_finished)
     assert finished == ['g1', 'g2', 'g3']
+
+
+def test_a_swing_that_left_the_face_unchanged_is_repeated_harder():
+    cfg = TraverseConfig()
+    first = plan_hop(cfg, R.HINGE_SIDE, -1.2, -1.0, G, 1.0)
+    again = plan_hop(cfg, R.HINGE_SIDE, -1.2, -1.0, G, 1.0, retries=1)
+    third = plan_hop(cfg, R.HINGE_SIDE, -1.2, -1.0, G, 1.0, retries=2)
+    assert first.torque_nm == pytest.approx(cfg.reposition_torque_nm)
+    assert again.torque_nm == pytest.approx(cfg.retry_gain * cfg.reposition_torque_nm)
+    assert third.torque_nm == pytest.approx(min(cfg.max_torque_nm, cfg.retry_gain ** 2 * cfg.reposition_torque_nm))
+    # never above the limit, nor the escape guard
+    assert plan_hop(cfg, R.FAR_SIDE, -1.2, -1.0, G, 1.0, retries=50).torque_nm == cfg.max_torque_nm
+    assert plan_hop(cfg, R.FAR_SIDE, -1.2, -1.0, G, 1e-3, retries=50).torque_nm == 1e-3

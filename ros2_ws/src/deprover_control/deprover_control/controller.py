@@ -23,7 +23,7 @@ from deprover_control.enums import EventCode, HopMode, HopStart, MotorMode, Opco
 from deprover_control.events import CoreEvent
 from deprover_control.params import DEG, DEGC, DELTA_DEGC, ConfigError, check_fields, spec
 from deprover_control.resting import MANOEUVRE_BY_FACE
-from deprover_control.traverse import MANOEUVRES, TraverseConfig, plan_hop
+from deprover_control.traverse import CHANGES_FACE, MANOEUVRES, TraverseConfig, plan_hop
 from deprover_control.rover import RoverDescription
 from deprover_control.thermal_law import LawConfig, decide, switch_distance
 from deprover_control.units import NS_PER_S, celsius, seconds_to_ns
@@ -235,6 +235,8 @@ class ThermalControllerCore:
         self._started: object | None = None
         self._finished: object | None = None
         self._aborted: list = []
+        self._last_plan: tuple[RestingAttitude, str] | None = None   # the last traverse plan's face and manoeuvre
+        self._retries = 0                       # face-changing swings in a row that left the face unchanged
 
     @property
     def phase(self) -> Phase:
@@ -388,8 +390,11 @@ class ThermalControllerCore:
         face = self.resting if self.resting is not None else RestingAttitude.UNKNOWN
         torque, plan_why, manoeuvre = head.torque_nm, '', MANOEUVRE_BY_FACE[face]
         if math.isfinite(head.target_x_m):
+            same = self._last_plan is not None and self._last_plan[0] == face and self._last_plan[1] in CHANGES_FACE
+            self._retries = self._retries + 1 if same else 0
             plan = plan_hop(self.cfg.traverse, face, self.position_x, head.target_x_m, self.cfg.rover.gravity_mps2,
-                            self.traverse_safe_torque_nm())
+                            self.traverse_safe_torque_nm(), self._retries)
+            self._last_plan = (face, plan.manoeuvre)
             if plan.torque_nm <= 0.0:              # arrived by the estimate: the goal ends without a hop
                 self._pending_hop = HopOutcome(True, 0.0, 0.0, self.position_x, plan.reason)
                 self._finished, self.active = self.active, None

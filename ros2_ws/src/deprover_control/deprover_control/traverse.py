@@ -11,7 +11,9 @@ The planner:
     remaining distance (bounces add the rest), within [min, max] and under the escape speed;
   * a side (no speed law): a side swing at the small reposition torque (toward -X);
   * the face moves away from the target (or is unknown): a reposition swing at that torque, to
-    change the face.
+    change the face;
+  * a side or reposition swing that left the rover on the same face: the next one from it
+    retry_gain times harder (a gentle swing off a side can rock the rover back onto it for ever).
 """
 from __future__ import annotations
 
@@ -23,6 +25,8 @@ from deprover_control.params import DEG, check_fields, spec
 
 MANOEUVRES = ('unknown', 'deploy_A', 'deploy_B', 'side_swing', 'reposition', 'at_target')
 """Manoeuvre names; the HOP_STARTED event carries the index (`manoeuvre_code`)."""
+CHANGES_FACE = ('side_swing', 'reposition')
+"""Manoeuvres flown to change the face (a repeat from the same face is harder: `retry_gain`)."""
 
 FACE_DIRECTION = {RestingAttitude.UPRIGHT: 1.0, RestingAttitude.UPSIDE_DOWN: -1.0,
                   RestingAttitude.HINGE_SIDE: -1.0, RestingAttitude.FAR_SIDE: -1.0, RestingAttitude.UNKNOWN: 0.0}
@@ -45,6 +49,8 @@ class TraverseConfig:
     max_torque_nm: float = spec(5e-3, 'largest traverse hop torque', 'N m', lo=0.0, lo_open=True)
     reposition_torque_nm: float = spec(3e-4, 'torque of a swing that only changes the face', 'N m',
                                        lo=0.0, lo_open=True)
+    retry_gain: float = spec(3.0, 'a swing that left the face unchanged: the next one from it this much harder',
+                             lo=1.0, hi=10.0)
     aim_fraction: float = spec(0.8, 'aim at this fraction of the remaining distance (bounces add to a hop)',
                                lo=0.0, hi=1.0, lo_open=True)
     tolerance_m: float = spec(0.1, 'within this of the target: arrived', 'm', lo=0.0, lo_open=True)
@@ -71,9 +77,10 @@ def hop_range_m(speed_per_sqrt_torque: float, angle_rad: float, torque_nm: float
 
 
 def plan_hop(cfg: TraverseConfig, face: RestingAttitude, x_m: float, target_x_m: float, gravity_mps2: float,
-             max_safe_torque_nm: float) -> TraversePlan:
+             max_safe_torque_nm: float, retries: int = 0) -> TraversePlan:
     """The next hop toward target_x_m from x_m, resting on `face` (max_safe_torque_nm: the
-    escape-speed guard's limit) [SI]."""
+    escape-speed guard's limit; retries: face-changing swings from this face in a row that left it
+    on this face, each raising the next swing's torque by retry_gain) [SI]."""
     remaining = target_x_m - x_m
     if abs(remaining) <= cfg.tolerance_m:
         return TraversePlan(0.0, 'at_target', 0.0, f'at the target: x = {x_m:+.3f} m, target {target_x_m:+.3f} m')
@@ -87,7 +94,7 @@ def plan_hop(cfg: TraverseConfig, face: RestingAttitude, x_m: float, target_x_m:
         torque = max(cfg.min_torque_nm, min(top, cfg.aim_fraction * abs(remaining) / per_nm))
         return TraversePlan(torque, name, direction * per_nm * torque,
                             f'{name}: {torque:.3g} N m for {direction * per_nm * torque:+.3f} m of {remaining:+.3f} m')
-    torque = min(cfg.reposition_torque_nm, top)
+    torque = min(cfg.reposition_torque_nm * cfg.retry_gain ** min(retries, 20), cfg.max_torque_nm, top)
     if face in (RestingAttitude.HINGE_SIDE, RestingAttitude.FAR_SIDE):
         toward = 'toward' if direction * remaining > 0 else 'away from'
         return TraversePlan(torque, 'side_swing', math.nan,

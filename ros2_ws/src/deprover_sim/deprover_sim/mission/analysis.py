@@ -67,14 +67,20 @@ def _severity_name(severity: int) -> str:
     return Severity(severity).name if severity in tuple(Severity) else str(severity)
 
 
+def _hop_starts(rec: Recording) -> list[int]:
+    """Stamps [ns] at which the controller entered HOP (each starts a hop)."""
+    starts, prev = [], None
+    for _, m in rec.states:
+        if m.state == ControllerStateId.HOP and prev != ControllerStateId.HOP:
+            starts.append(_stamp(m))
+        prev = m.state
+    return starts
+
+
 def _hops(rec: Recording) -> list[dict]:
     """One entry per HOP state entered: truth lift-off, first touchdown, landing state."""
     truth = [m for _, m in rec.truth]
-    starts, prev = [], None
-    for _, m in rec.states:
-        if m.state == ControllerStateId.HOP and prev != ControllerStateId.HOP:   # entering HOP starts a hop
-            starts.append(_stamp(m))
-        prev = m.state
+    starts = _hop_starts(rec)
     hops = []
     for k, start in enumerate(starts):
         end = starts[k + 1] if k + 1 < len(starts) else math.inf
@@ -138,11 +144,7 @@ def traverse_figures(path: Path, summary: dict, target_x_m: float, tolerance_m: 
     the hop's start to the next hop's start (or the end) [m]; adds them to summary['hops']."""
     rec = read_bag(path, ('/truth/rover_state', '/controller/state'))
     truth = [m for _, m in rec.truth]
-    starts, prev = [], None
-    for _, m in rec.states:
-        if m.state == ControllerStateId.HOP and prev != ControllerStateId.HOP:
-            starts.append(_stamp(m))
-        prev = m.state
+    starts = _hop_starts(rec)
 
     def x_at(t_ns: float) -> float:
         last = truth[0]
@@ -157,6 +159,42 @@ def traverse_figures(path: Path, summary: dict, target_x_m: float, tolerance_m: 
         hop['useful'] = abs(x0 - target_x_m) - abs(x1 - target_x_m)
     return {'target_x_m': target_x_m, 'final_x_m': final_x,
             'reached_target': abs(final_x - target_x_m) <= tolerance_m}
+
+
+def traverse_plot(path: Path, out_file: Path, target_x_m: float, tolerance_m: float) -> str:
+    """x against time for a traverse: the truth and the onboard dead reckoning, the target band,
+    each hop's start marked with its manoeuvre and the face it started from (PNG)."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    rec = read_bag(path, ('/truth/rover_state', '/controller/state', '/attitude', '/events'))
+    truth = [m for _, m in rec.truth]
+    fig, ax = plt.subplots(figsize=(10, 4.5))
+    ax.axhspan(target_x_m - tolerance_m, target_x_m + tolerance_m, color='#c8f0c8', label='target +- tolerance')
+    ax.plot([_stamp(m) / NS_PER_S for m in truth], [m.com_x_m for m in truth], 'k', lw=1.3, label='truth x')
+    est = [m for _, m in rec.attitude]
+    ax.plot([_stamp(m) / NS_PER_S for m in est], [getattr(m, 'position_x_m', math.nan) for m in est], 'C0--',
+            lw=1, label='onboard dead reckoning')
+    starts = _hop_starts(rec)
+    for k, start in enumerate(starts):
+        before = _resting_before(rec, truth, start)
+        ax.axvline(start / NS_PER_S, color='C1', lw=0.8)
+        ax.annotate(f"{k + 1} {before['manoeuvre']}\n({before['resting_attitude_before'].lower()})",
+                    (start / NS_PER_S, 0.97 - 0.09 * (k % 4)), xycoords=('data', 'axes fraction'), fontsize=6,
+                    va='top', ha='left', color='C1')
+    if starts and truth:        # the hops, and 10 min after the last (the run may rest for hours more)
+        ax.set_xlim(0.0, min(_stamp(truth[-1]) / NS_PER_S, starts[-1] / NS_PER_S + 600.0))
+    ax.set_xlabel('sim time [s]')
+    ax.set_ylabel('centre-of-mass x [m]')
+    ax.set_title(f'Traverse to x = {target_x_m:g} m: hops (manoeuvre, resting face before)')
+    ax.legend(fontsize=7, loc='lower left')
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    out_file = Path(out_file)
+    out_file.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out_file, dpi=110)
+    plt.close(fig)
+    return str(out_file)
 
 
 def _state_times(rec: Recording, t_end_ns: int) -> dict[str, float]:

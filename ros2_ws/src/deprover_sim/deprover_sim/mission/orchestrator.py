@@ -327,7 +327,7 @@ class Mission:
         if self.bag.exists() and not (self.bag / 'metadata.yaml').exists():
             self._salvage()
         if (self.bag / 'metadata.yaml').exists():
-            from deprover_sim.mission.analysis import analyze, format_summary, plot, traverse_figures
+            from deprover_sim.mission.analysis import analyze, format_summary, plot, traverse_figures, traverse_plot
             from deprover_sim.recording.bag import BagError
             try:
                 summary = analyze(self.bag)
@@ -356,6 +356,9 @@ class Mission:
                 summary.update({'exit_code': code, 'end_reason': why})
                 self.say(f'[mission] {why}')
             summary['plots'] = plot(self.bag, self.out / 'plots')
+            if self.traverse:
+                summary['plots'].append(traverse_plot(self.bag, self.out / 'plots' / 'traverse.png',
+                                                      self.cfg.target_x_m, TARGET_TOLERANCE_M))
             (self.out / 'summary.json').write_text(json.dumps(summary, indent=2, default=float))
             self.say(format_summary(summary))
             self.say(f'[mission] bag {self.bag}, plots {self.out / "plots"}, summary {self.out / "summary.json"}')
