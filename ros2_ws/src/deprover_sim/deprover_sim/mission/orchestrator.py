@@ -38,7 +38,7 @@ MISSION_KEYS = {
     'target_x_m': float, 'max_hops': int, 'seed': int,
 }
 TARGET_TOLERANCE_M = 0.1       # a traverse has reached x = target_x_m within this
-TRAVERSE_S_PER_HOP = 600.0     # a traverse's default sim-time limit per allowed hop
+TRAVERSE_S_PER_HOP = 300.0     # a traverse's default sim-time limit per allowed hop (a 5e-3 N m deploy B: 150 s of flight, then bounces)
 
 
 @dataclass
