@@ -97,8 +97,12 @@ def test_hop_goal_lifts_off_flies_lands_and_reports(nominal_hop):
     t_land = _t(rec.truth[i_land])
     # flight time from the onboard estimate vs truth (debounce and ticks: 0.1 s)
     assert result.flight_time_s == pytest.approx(t_land - t_lift, abs=0.15)
-    # landing position by dead reckoning vs the true centre of mass (a few mm over 70 mm)
-    assert result.landing_x_m == pytest.approx(rec.truth[i_land].com_x_m - rec.truth[0].com_x_m, abs=0.01)
+    # where it came to rest, by dead reckoning through the flight and the bounces, vs the true
+    # centre of mass once settled (the bounces roll it well past the 70 mm of the flight);
+    # measured 11 mm off over 0.22 m (0.2 mm/s of lift-off velocity error is 9 mm over 47 s)
+    rest = rec.truth[-1]
+    assert abs(rest.com_x_m - rec.truth[i_land].com_x_m) > 0.05, 'the bounces moved it'
+    assert result.landing_x_m == pytest.approx(rest.com_x_m - rec.truth[0].com_x_m, abs=0.02)
     names = [s.state for s in rec.states]
     for state in (ControllerState.HOP, ControllerState.OPEN, ControllerState.CLOSE_BEFORE_LANDING, ControllerState.CLOSED):
         assert state in names
@@ -117,7 +121,12 @@ def test_hop_speed_and_angle_match_the_standalone_hop(nominal_hop):
 def test_lid_opens_only_while_the_radiator_faces_space(nominal_hop):
     _, rec, _ = nominal_hop
     th1, th2 = ControllerConfig().theta_th1_rad, ControllerConfig().theta_th2_rad
-    opening = [m for m in rec.truth if m.phase == RoverState.PHASE_IN_FLIGHT and m.hinge_rate_radps > 0.05]
+    # the flight the law governs: from lift-off to the first touchdown (in the bounces after it
+    # the lid is held closed, and an impact can jolt it open at 0.06 rad/s for a moment)
+    i_lift = _liftoff_index(rec.truth)
+    i_land = next(i for i in range(i_lift, len(rec.truth)) if rec.truth[i].hops_completed > 0)
+    opening = [m for m in rec.truth[i_lift:i_land] if m.phase == RoverState.PHASE_IN_FLIGHT
+               and m.hinge_rate_radps > 0.05]
     assert len(opening) > 20, 'the lid opened in flight'
     margin = math.radians(4.0)   # estimator error + one tick of tumble
     for m in opening:

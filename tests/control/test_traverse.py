@@ -8,7 +8,7 @@ import pytest
 from deprover_control.controller import ControllerConfig, Inputs, ThermalControllerCore
 from deprover_control.enums import ControllerStateId as S
 from deprover_control.enums import EventCode, HopMode, HopStart, Phase, RestingAttitude as R
-from deprover_control.traverse import FACE_DIRECTION, TraverseConfig, hop_range_m, plan_hop
+from deprover_control.traverse import FACE_DIRECTION, RangeCalibration, TraverseConfig, hop_range_m, plan_hop
 from deprover_control.units import kelvin
 
 CFG = TraverseConfig()
@@ -16,6 +16,7 @@ G = ControllerConfig().rover.gravity_mps2
 SAFE = 1.0                      # no escape limit in these cases [N m]
 PER_NM_A = hop_range_m(CFG.deploy_a_speed_per_sqrt_torque, CFG.deploy_a_angle_rad, 1.0, G)
 PER_NM_B = hop_range_m(CFG.deploy_b_speed_per_sqrt_torque, CFG.deploy_b_angle_rad, 1.0, G)
+GAIN_A, GAIN_B = CFG.deploy_a_range_gain, CFG.deploy_b_range_gain      # the priors (no hop flown)
 
 
 def test_the_speed_laws_give_the_paper_ranges_at_1e_3_n_m():
@@ -29,13 +30,15 @@ def test_at_the_target_there_is_no_hop():
     assert p.torque_nm == 0.0 and p.manoeuvre == 'at_target'
 
 
-@pytest.mark.parametrize('face, target, manoeuvre, per_nm', [(R.UPRIGHT, 0.3, 'deploy_A', PER_NM_A),
-                                                             (R.UPSIDE_DOWN, -1.0, 'deploy_B', PER_NM_B)])
+@pytest.mark.parametrize('face, target, manoeuvre, per_nm', [(R.UPRIGHT, 0.3, 'deploy_A', PER_NM_A * GAIN_A),
+                                                             (R.UPSIDE_DOWN, -1.0, 'deploy_B', PER_NM_B * GAIN_B)])
 def test_a_face_that_moves_toward_the_target_aims_at_its_fraction_of_the_distance(face, target, manoeuvre, per_nm):
     p = plan_hop(CFG, face, 0.0, target, G, SAFE)
     assert p.manoeuvre == manoeuvre
     assert p.torque_nm == pytest.approx(CFG.aim_fraction * abs(target) / per_nm, rel=1e-12)
     assert p.expected_dx_m == pytest.approx(CFG.aim_fraction * target, rel=1e-12)
+    assert p.law_dx_m * getattr(CFG, f'deploy_{manoeuvre[-1].lower()}_range_gain') == \
+        pytest.approx(p.expected_dx_m, rel=1e-12)
     assert math.copysign(1.0, p.expected_dx_m) == FACE_DIRECTION[face]
 
 
@@ -59,7 +62,7 @@ def test_the_torque_stays_within_its_limits_and_the_escape_guard():
     guarded = plan_hop(CFG, R.UPSIDE_DOWN, 0.0, -1e3, G, 1e-3)
     assert guarded.torque_nm == 1e-3
     near = plan_hop(CFG, R.UPRIGHT, 0.0, 0.101, G, SAFE)
-    assert near.torque_nm == pytest.approx(max(CFG.min_torque_nm, CFG.aim_fraction * 0.101 / PER_NM_A))
+    assert near.torque_nm == pytest.approx(max(CFG.min_torque_nm, CFG.aim_fraction * 0.101 / (PER_NM_A * GAIN_A)))
 
 
 def test_the_controller_escape_guard_uses_the_faster_law():
@@ -76,8 +79,9 @@ def _core():
 
 
 def _ground(core, t_ns, face, **kw):
-    return core.tick(Inputs(t_ns, attitude_rad=0.0, rate_radps=0.0, phase=Phase.ON_GROUND, hinge_rad=0.0,
-                            resting=face, resting_confidence=0.99, **kw))
+    fields = dict(attitude_rad=0.0, rate_radps=0.0, phase=Phase.ON_GROUND, hinge_rad=0.0, resting=face,
+                  resting_confidence=0.99)
+    return core.tick(Inputs(t_ns, **{**fields, **kw}))
 
 
 @pytest.mark.parametrize('target', [math.nan, math.inf, 2e4])
@@ -93,7 +97,7 @@ def test_a_traverse_goal_hops_with_the_planned_torque():
     assert ok, why
     out = _ground(core, 40_000_000, R.UPSIDE_DOWN)
     assert out.state == S.HOP
-    assert core.hop_torque == pytest.approx(CFG.aim_fraction * 1.0 / PER_NM_B)
+    assert core.hop_torque == pytest.approx(CFG.aim_fraction * 1.0 / (PER_NM_B * GAIN_B))
     started = [e for e in out.events if e.code == EventCode.HOP_STARTED][0]
     assert 'deploy_B' in started.text and started.value('estimated_x_m') == 0.0
 
@@ -135,3 +139,49 @@ def test_a_swing_that_left_the_face_unchanged_is_repeated_harder():
     # never above the limit, nor the escape guard
     assert plan_hop(cfg, R.FAR_SIDE, -1.2, -1.0, G, 1.0, retries=50).torque_nm == cfg.max_torque_nm
     assert plan_hop(cfg, R.FAR_SIDE, -1.2, -1.0, G, 1e-3, retries=50).torque_nm == 1e-3
+
+
+def test_the_controller_swings_harder_off_a_side_it_stayed_on_and_resets_on_a_new_face():
+    core = _core()
+    c = ControllerConfig()
+    _ground(core, 20_000_000, R.HINGE_SIDE)
+    for key in ('g1', 'g2', 'g3'):
+        assert core.request_hop(HopMode.TRAVERSE, 0.0, 0.0, int(HopStart.WHEN_SETTLED), key=key, target_x_m=-1.0)[0]
+    torques, t, face = [], 40_000_000, R.HINGE_SIDE
+    for k in range(3):
+        out = _ground(core, t, face)
+        assert out.state == S.HOP
+        torques.append(core.hop_torque)
+        t += 20_000_000
+        # the swing does not lift the rover: the hinge reaches its travel, the hop ends, CLOSED
+        out = _ground(core, t, face, hinge_rad=c.open_rad)
+        assert out.state == S.CLOSED
+        t += 20_000_000
+        face = R.HINGE_SIDE if k == 0 else R.FAR_SIDE      # the third plan is from a new face
+    r = CFG.reposition_torque_nm
+    assert torques == pytest.approx([r, CFG.retry_gain * r, r])
+
+
+def test_the_goal_queue_is_bounded():
+    from deprover_control.controller import MAX_HOP_GOALS
+    core = _core()
+    _ground(core, 20_000_000, R.UPRIGHT)
+    for _ in range(MAX_HOP_GOALS):
+        assert core.request_hop(HopMode.TORQUE, 1e-3, 0.0, int(HopStart.WHEN_SETTLED))[0]
+    ok, why = core.request_hop(HopMode.TORQUE, 1e-3, 0.0, int(HopStart.WHEN_SETTLED))
+    assert not ok and 'queue is full' in why
+
+
+def test_the_range_gain_is_learnt_from_the_hops_flown():
+    cal = RangeCalibration(CFG)
+    assert cal.gain('deploy_B') == pytest.approx(GAIN_B)
+    for _ in range(3):                          # three hops went 3x their law's flight range
+        cal.update('deploy_B', -0.5, -1.5)
+    w = CFG.range_gain_weight
+    assert cal.gain('deploy_B') == pytest.approx(math.exp((w * math.log(GAIN_B) + 3 * math.log(3.0)) / (w + 3)))
+    assert cal.gain('deploy_A') == pytest.approx(GAIN_A), 'each deployment has its own'
+    cal.update('deploy_B', -0.5, +0.5)          # went the wrong way: clipped to the lowest ratio
+    assert cal.logs['deploy_B'][-1] == pytest.approx(math.log(RangeCalibration.RATIO_LIMITS[0]))
+    cal.update('side_swing', math.nan, -0.1)    # a swing has no law: ignored
+    planned = plan_hop(CFG, R.UPSIDE_DOWN, 0.0, -1.0, G, SAFE, gains=cal)
+    assert planned.torque_nm == pytest.approx(CFG.aim_fraction / (PER_NM_B * cal.gain('deploy_B')))

@@ -23,7 +23,7 @@ from deprover_control.enums import EventCode, HopMode, HopStart, MotorMode, Opco
 from deprover_control.events import CoreEvent
 from deprover_control.params import DEG, DEGC, DELTA_DEGC, ConfigError, check_fields, spec
 from deprover_control.resting import MANOEUVRE_BY_FACE
-from deprover_control.traverse import CHANGES_FACE, MANOEUVRES, TraverseConfig, plan_hop
+from deprover_control.traverse import CHANGES_FACE, MANOEUVRES, RangeCalibration, TraverseConfig, plan_hop
 from deprover_control.rover import RoverDescription
 from deprover_control.thermal_law import LawConfig, decide, switch_distance
 from deprover_control.units import NS_PER_S, celsius, seconds_to_ns
@@ -31,6 +31,7 @@ from deprover_control.units import NS_PER_S, celsius, seconds_to_ns
 HOPPING = (S.HOP, S.OPEN, S.FLIGHT_CLOSED, S.CLOSE_BEFORE_LANDING)
 NEAR_END_OF_TRAVEL_RAD = 0.05      # HOP gives up when the hinge is this close to fully open
 STEADY_RATE_RADPS = 0.05           # settled on the ground: |attitude rate| below this
+MAX_HOP_GOALS = 1000               # queued Hop goals at most (the action's result queue holds this many)
 
 
 @dataclass(frozen=True)
@@ -237,6 +238,8 @@ class ThermalControllerCore:
         self._aborted: list = []
         self._last_plan: tuple[RestingAttitude, str] | None = None   # the last traverse plan's face and manoeuvre
         self._retries = 0                       # face-changing swings in a row that left the face unchanged
+        self.range_gains = RangeCalibration(cfg.traverse)   # deployments' range over their law's, learnt
+        self._flying_plan: tuple[str, float, float] | None = None   # (manoeuvre, law dx, x at its start)
 
     @property
     def phase(self) -> Phase:
@@ -259,6 +262,10 @@ class ThermalControllerCore:
                   if self.touchdown_ns is not None and self.liftoff_ns is not None else math.nan)
         speed = math.hypot(*self.liftoff_v) if all(map(math.isfinite, self.liftoff_v)) else math.nan
         self._pending_hop = HopOutcome(success, flight, speed, self.position_x, reason)
+        if self._flying_plan is not None and self.touchdown_ns is not None:     # it flew and landed
+            manoeuvre, law_dx, x0 = self._flying_plan
+            self.range_gains.update(manoeuvre, law_dx, self.position_x - x0)
+        self._flying_plan = None
         self._finished, self.active = self.active, None
         self._event(Severity.ACTIVITY_HI, EventCode.HOP_FINISHED, f'hop finished: {reason}', success=float(success),
                     flight_time_s=flight, liftoff_speed_mps=speed)
@@ -338,6 +345,8 @@ class ThermalControllerCore:
                               f'{self.now_ns / NS_PER_S:g} s)')
         if self.state == S.SAFE:
             return None, f'not ready: state SAFE ({self.reason})'
+        if len(self.queue) >= MAX_HOP_GOALS:
+            return None, f'the queue is full ({MAX_HOP_GOALS} goals)'
         if start == HopStart.NOW:
             if self.hopping():
                 return None, f'already hopping (state {self.state.name})'
@@ -393,8 +402,9 @@ class ThermalControllerCore:
             same = self._last_plan is not None and self._last_plan[0] == face and self._last_plan[1] in CHANGES_FACE
             self._retries = self._retries + 1 if same else 0
             plan = plan_hop(self.cfg.traverse, face, self.position_x, head.target_x_m, self.cfg.rover.gravity_mps2,
-                            self.traverse_safe_torque_nm(), self._retries)
+                            self.traverse_safe_torque_nm(), self._retries, self.range_gains)
             self._last_plan = (face, plan.manoeuvre)
+            self._flying_plan = (plan.manoeuvre, plan.law_dx_m, self.position_x)
             if plan.torque_nm <= 0.0:              # arrived by the estimate: the goal ends without a hop
                 self._pending_hop = HopOutcome(True, 0.0, 0.0, self.position_x, plan.reason)
                 self._finished, self.active = self.active, None

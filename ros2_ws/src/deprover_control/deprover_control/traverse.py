@@ -8,7 +8,9 @@ v = c sqrt(T), and the ballistic range at the hop angle alpha: dx = c^2 T sin(2 
 The planner:
   * at the target (within the tolerance, by the estimate): no hop;
   * the face moves toward the target and has a speed law: the torque for aim_fraction of the
-    remaining distance (bounces add the rest), within [min, max] and under the escape speed;
+    remaining distance, with the range of the law's flight times a range gain (the bounces and
+    the slide after it; a prior, then learnt from the hops flown: RangeCalibration), within
+    [min, max] and under the escape speed;
   * a side (no speed law): a side swing at the small reposition torque (toward -X);
   * the face moves away from the target (or is unknown): a reposition swing at that torque, to
     change the face;
@@ -51,8 +53,12 @@ class TraverseConfig:
                                        lo=0.0, lo_open=True)
     retry_gain: float = spec(3.0, 'a swing that left the face unchanged: the next one from it this much harder',
                              lo=1.0, hi=10.0)
-    aim_fraction: float = spec(0.8, 'aim at this fraction of the remaining distance (bounces add to a hop)',
-                               lo=0.0, hi=1.0, lo_open=True)
+    deploy_a_range_gain: float = spec(2.5, 'deploy A: prior of its whole displacement (flight and bounces) over '
+                                      'the speed law\'s flight range (docs/manoeuvres.md)', lo=0.1, hi=20.0)
+    deploy_b_range_gain: float = spec(1.4, 'deploy B: the same prior', lo=0.1, hi=20.0)
+    range_gain_weight: float = spec(2.0, 'the priors count as this many hops against the hops flown', lo=0.0)
+    aim_fraction: float = spec(0.7, 'aim at this fraction of the remaining distance (an overshoot may need a '
+                               'change of face to undo)', lo=0.0, hi=1.0, lo_open=True)
     tolerance_m: float = spec(0.1, 'within this of the target: arrived', 'm', lo=0.0, lo_open=True)
 
     def __post_init__(self) -> None:
@@ -67,8 +73,39 @@ class TraverseConfig:
 class TraversePlan:
     torque_nm: float             # 0: no hop
     manoeuvre: str               # 'at_target', 'deploy_A', 'deploy_B', 'side_swing', 'reposition'
-    expected_dx_m: float         # by the speed law (NaN for a reposition swing) [m]
+    expected_dx_m: float         # the speed law's flight range times the range gain (NaN for a swing) [m]
     reason: str
+    law_dx_m: float = math.nan   # the speed law's flight range alone [m]
+
+
+class RangeCalibration:
+    """Each deployment's whole displacement (flight, bounces, slide) over its speed law's flight
+    range, learnt from the hops flown: the geometric mean of the measured ratios with the prior
+    counted as `range_gain_weight` hops (pure). The bounces make a hop's range several times its
+    flight's, and scattered (docs/manoeuvres.md), so one hop moves the estimate only part way."""
+
+    RATIO_LIMITS = (0.2, 10.0)   # a ratio outside these (a hop that went wrong) is clipped
+
+    def __init__(self, cfg: TraverseConfig) -> None:
+        self.cfg = cfg
+        self.logs: dict[str, list[float]] = {'deploy_A': [], 'deploy_B': []}
+
+    def prior(self, manoeuvre: str) -> float:
+        return {'deploy_A': self.cfg.deploy_a_range_gain, 'deploy_B': self.cfg.deploy_b_range_gain}[manoeuvre]
+
+    def gain(self, manoeuvre: str) -> float:
+        """The present range gain of deploy_A or deploy_B."""
+        w, logs = self.cfg.range_gain_weight, self.logs[manoeuvre]
+        if w + len(logs) == 0:
+            return self.prior(manoeuvre)
+        return math.exp((w * math.log(self.prior(manoeuvre)) + sum(logs)) / (w + len(logs)))
+
+    def update(self, manoeuvre: str, law_dx_m: float, actual_dx_m: float) -> None:
+        """A deployment hop ended: its law range and the dead-reckoned displacement [m]."""
+        if manoeuvre not in self.logs or not (math.isfinite(law_dx_m) and math.isfinite(actual_dx_m)) or law_dx_m == 0:
+            return
+        lo, hi = self.RATIO_LIMITS
+        self.logs[manoeuvre].append(math.log(min(hi, max(lo, actual_dx_m / law_dx_m))))
 
 
 def hop_range_m(speed_per_sqrt_torque: float, angle_rad: float, torque_nm: float, gravity_mps2: float) -> float:
@@ -77,10 +114,11 @@ def hop_range_m(speed_per_sqrt_torque: float, angle_rad: float, torque_nm: float
 
 
 def plan_hop(cfg: TraverseConfig, face: RestingAttitude, x_m: float, target_x_m: float, gravity_mps2: float,
-             max_safe_torque_nm: float, retries: int = 0) -> TraversePlan:
+             max_safe_torque_nm: float, retries: int = 0, gains: RangeCalibration | None = None) -> TraversePlan:
     """The next hop toward target_x_m from x_m, resting on `face` (max_safe_torque_nm: the
     escape-speed guard's limit; retries: face-changing swings from this face in a row that left it
-    on this face, each raising the next swing's torque by retry_gain) [SI]."""
+    on this face, each raising the next swing's torque by retry_gain; gains: the learnt range gains,
+    else the priors) [SI]."""
     remaining = target_x_m - x_m
     if abs(remaining) <= cfg.tolerance_m:
         return TraversePlan(0.0, 'at_target', 0.0, f'at the target: x = {x_m:+.3f} m, target {target_x_m:+.3f} m')
@@ -90,10 +128,13 @@ def plan_hop(cfg: TraverseConfig, face: RestingAttitude, x_m: float, target_x_m:
     top = min(cfg.max_torque_nm, max_safe_torque_nm)
     if face in laws and direction * remaining > 0:
         name, c, angle = laws[face]
-        per_nm = hop_range_m(c, angle, 1.0, gravity_mps2)
+        law_per_nm = hop_range_m(c, angle, 1.0, gravity_mps2)
+        gain = (gains or RangeCalibration(cfg)).gain(name)
+        per_nm = law_per_nm * gain
         torque = max(cfg.min_torque_nm, min(top, cfg.aim_fraction * abs(remaining) / per_nm))
         return TraversePlan(torque, name, direction * per_nm * torque,
-                            f'{name}: {torque:.3g} N m for {direction * per_nm * torque:+.3f} m of {remaining:+.3f} m')
+                            f'{name}: {torque:.3g} N m for {direction * per_nm * torque:+.3f} m of {remaining:+.3f} m '
+                            f'(range gain {gain:.2f})', law_dx_m=direction * law_per_nm * torque)
     torque = min(cfg.reposition_torque_nm * cfg.retry_gain ** min(retries, 20), cfg.max_torque_nm, top)
     if face in (RestingAttitude.HINGE_SIDE, RestingAttitude.FAR_SIDE):
         toward = 'toward' if direction * remaining > 0 else 'away from'

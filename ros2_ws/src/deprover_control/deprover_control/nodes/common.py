@@ -14,6 +14,7 @@ from rclpy.node import Node
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from deprover_control.controller import MAX_HOP_GOALS
 from deprover_control.events import CoreEvent
 from deprover_control.params import ConfigError, Spec, from_values, parameter_names, specs
 from deprover_control.units import NS_PER_S
@@ -27,6 +28,10 @@ STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=Rel
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 EVENT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
+# the Hop action's results: goals ending in consecutive ticks (a traverse's goals at the target)
+# answer their result requests in a burst; the default depth (10) dropped the oldest answers
+HOP_RESULT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=MAX_HOP_GOALS, reliability=ReliabilityPolicy.RELIABLE,
+                            durability=DurabilityPolicy.VOLATILE)
 # lockstep needs every tick's message: sensors may be made reliable by parameter
 RELIABLE_SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
                                  durability=DurabilityPolicy.VOLATILE)

@@ -26,7 +26,7 @@ from deprover_control.controller import (ControllerConfig, HopGoal, HopOutcome, 
 from deprover_control.enums import (ControllerStateId, EventCode, HopMode, HopStart, MotorMode, Phase, RestingAttitude,
                                     Severity)
 from deprover_control.events import CoreEvent, lockstep_timeout
-from deprover_control.nodes.common import (COMMAND_QOS, STATE_QOS, Health, declare, reject_unknown_parameters,
+from deprover_control.nodes.common import (COMMAND_QOS, HOP_RESULT_QOS, STATE_QOS, Health, declare, reject_unknown_parameters,
                                            run_node, sensor_qos, to_ns, to_stamp)
 from deprover_control.params import spec
 from deprover_control.rover import RoverDescription
@@ -75,7 +75,8 @@ class ThermalControllerNode(Node):
         self.create_service(Command, '/controller/command', self.on_command)
         self.action = ActionServer(self, Hop, '/hop', execute_callback=self.execute_hop, goal_callback=self.on_goal,
                                    handle_accepted_callback=self.on_accepted,
-                                   cancel_callback=lambda gh: CancelResponse.REJECT)
+                                   cancel_callback=lambda gh: CancelResponse.REJECT,
+                                   result_service_qos_profile=HOP_RESULT_QOS)
         self.create_timer(CHECK_PERIOD_S, self.on_check)
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(DEADLINE_POLL_S, self.on_deadline, clock=self.wall)

@@ -13,7 +13,7 @@ from rclpy.node import Node
 
 from deprover_sim import icd
 from deprover_control.enums import ControllerStateId, EventCode, Opcode
-from deprover_control.nodes.common import COMMAND_QOS, EVENT_QOS, STATE_QOS, to_ns
+from deprover_control.nodes.common import COMMAND_QOS, EVENT_QOS, HOP_RESULT_QOS, STATE_QOS, to_ns
 from deprover_control.units import NS_PER_S, celsius
 from deprover_msgs.action import Hop
 from deprover_msgs.msg import ControllerState, Event
@@ -47,7 +47,7 @@ class LiveLink:
         self.node.create_subscription(Event, '/events', self._on_event, EVENT_QOS)
         self.start_pub = self.node.create_publisher(Empty, '/mission/start', STATE_QOS)
         self.faults: list = []                     # LOCKSTEP_TIMEOUT events, in arrival order
-        self.hop = ActionClient(self.node, Hop, '/hop')
+        self.hop = ActionClient(self.node, Hop, '/hop', result_service_qos_profile=HOP_RESULT_QOS)
         self.cmd = self.node.create_client(Command, '/controller/command')
         self._results: list = []                   # per queued goal: its result future
 

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import yaml
 
+from deprover_control.controller import MAX_HOP_GOALS
 from deprover_control.enums import HopStart
 from deprover_sim.errors import UsageError
 from deprover_sim.system.graph import NODES, SHARED, parameter_names, start_process, with_shared, yaml_params
@@ -103,12 +104,12 @@ def load_mission(path: Path | None) -> MissionConfig:
 
 
 def _validate(cfg: MissionConfig, path) -> None:
-    checks = [('hops', 1 <= cfg.hops <= 1000, '[1, 1000]'),
+    checks = [('hops', 1 <= cfg.hops <= MAX_HOP_GOALS, f'[1, {MAX_HOP_GOALS}]'),
               ('hop_torque_nm', 0 < cfg.hop_torque_nm <= 0.1, '(0, 0.1] N m'),
               ('duration_s', 0 < cfg.duration_s <= 1e6, '(0, 1e6] s'),
               ('target_distance_m', 0 <= cfg.target_distance_m < 1e6, '[0, 1e6) m (0: no target)'),
               ('target_x_m', math.isnan(cfg.target_x_m) or abs(cfg.target_x_m) <= 1e4, '[-1e4, 1e4] m'),
-              ('max_hops', 1 <= cfg.max_hops <= 1000, '[1, 1000]'),
+              ('max_hops', 1 <= cfg.max_hops <= MAX_HOP_GOALS, f'[1, {MAX_HOP_GOALS}]'),
               ('seed', -1 <= cfg.seed < 2 ** 31, '[-1, 2^31) (-1: the plant default)'),
               ('heartbeat_timeout_s', 0 < cfg.heartbeat_timeout_s <= 600, '(0, 600] s'),
               ('startup_timeout_s', 0 < cfg.startup_timeout_s <= 600, '(0, 600] s'),
@@ -132,6 +133,8 @@ def _validate(cfg: MissionConfig, path) -> None:
             if key not in _shared_names(kind):
                 raise UsageError(f'mission file {path}: {kind}.{key} is not a {kind} parameter '
                                  f'({", ".join(sorted(_shared_names(kind)))})')
+    if len(cfg.schedule) > MAX_HOP_GOALS:
+        raise UsageError(f'mission file {path}: schedule has {len(cfg.schedule)} goals, allowed at most {MAX_HOP_GOALS}')
     for k, item in enumerate(cfg.schedule):
         _check_schedule_item(k, item, path)
     _check_nodes_configurable(cfg, path)
@@ -514,8 +517,8 @@ def run(config: Path | None, out: Path | None, hops: int | None, duration: float
     """`deprover mission`: returns the exit status."""
     cfg = load_mission(config)
     if hops is not None:
-        if not 1 <= hops <= 1000:
-            raise UsageError(f'--hops = {hops} is outside the allowed range [1, 1000]')
+        if not 1 <= hops <= MAX_HOP_GOALS:
+            raise UsageError(f'--hops = {hops} is outside the allowed range [1, {MAX_HOP_GOALS}]')
         cfg.hops = hops
     if duration is not None:
         if not (math.isfinite(duration) and 0 < duration <= 1e6):
@@ -528,8 +531,8 @@ def run(config: Path | None, out: Path | None, hops: int | None, duration: float
     if max_hops is not None:
         if target_x is None and not math.isfinite(cfg.target_x_m):
             raise UsageError('--max-hops = {} needs --target-x (it is the budget of a traverse)'.format(max_hops))
-        if not 1 <= max_hops <= 1000:
-            raise UsageError(f'--max-hops = {max_hops} is outside the allowed range [1, 1000]')
+        if not 1 <= max_hops <= MAX_HOP_GOALS:
+            raise UsageError(f'--max-hops = {max_hops} is outside the allowed range [1, {MAX_HOP_GOALS}]')
         cfg.max_hops = max_hops
     if seed is not None:
         if not 0 <= seed < 2 ** 31:
