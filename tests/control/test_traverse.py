@@ -128,25 +128,27 @@ def test_goals_that_end_at_the_target_in_one_tick_each_get_their_outcome():
     assert finished == ['g1', 'g2', 'g3']
 
 
-def test_a_swing_that_left_the_face_unchanged_is_repeated_harder():
+def test_a_swing_away_from_the_target_that_left_the_face_unchanged_is_repeated_harder():
     cfg = TraverseConfig()
     first = plan_hop(cfg, R.HINGE_SIDE, -1.2, -1.0, G, 1.0)
     again = plan_hop(cfg, R.HINGE_SIDE, -1.2, -1.0, G, 1.0, retries=1)
     third = plan_hop(cfg, R.HINGE_SIDE, -1.2, -1.0, G, 1.0, retries=2)
     assert first.torque_nm == pytest.approx(cfg.reposition_torque_nm)
     assert again.torque_nm == pytest.approx(cfg.retry_gain * cfg.reposition_torque_nm)
-    assert third.torque_nm == pytest.approx(min(cfg.max_torque_nm, cfg.retry_gain ** 2 * cfg.reposition_torque_nm))
+    assert third.torque_nm == pytest.approx(min(cfg.max_reposition_torque_nm, cfg.retry_gain ** 2 * cfg.reposition_torque_nm))
     # never above the limit, nor the escape guard
-    assert plan_hop(cfg, R.FAR_SIDE, -1.2, -1.0, G, 1.0, retries=50).torque_nm == cfg.max_torque_nm
-    assert plan_hop(cfg, R.FAR_SIDE, -1.2, -1.0, G, 1e-3, retries=50).torque_nm == 1e-3
+    assert plan_hop(cfg, R.UPSIDE_DOWN, -1.2, -1.0, G, 1.0, retries=50).torque_nm == cfg.max_reposition_torque_nm
+    assert plan_hop(cfg, R.FAR_SIDE, -1.2, -1.0, G, 1e-4, retries=50).torque_nm == 1e-4
+    # toward the target a swing is progress: never escalated
+    assert plan_hop(cfg, R.HINGE_SIDE, -0.5, -1.0, G, 1.0, retries=5).torque_nm == cfg.reposition_torque_nm
 
 
 def test_the_controller_swings_harder_off_a_side_it_stayed_on_and_resets_on_a_new_face():
     core = _core()
     c = ControllerConfig()
     _ground(core, 20_000_000, R.HINGE_SIDE)
-    for key in ('g1', 'g2', 'g3'):
-        assert core.request_hop(HopMode.TRAVERSE, 0.0, 0.0, int(HopStart.WHEN_SETTLED), key=key, target_x_m=-1.0)[0]
+    for key in ('g1', 'g2', 'g3'):       # +X: every swing off a side moves the rover away from it
+        assert core.request_hop(HopMode.TRAVERSE, 0.0, 0.0, int(HopStart.WHEN_SETTLED), key=key, target_x_m=1.0)[0]
     torques, t, face = [], 40_000_000, R.HINGE_SIDE
     for k in range(3):
         out = _ground(core, t, face)

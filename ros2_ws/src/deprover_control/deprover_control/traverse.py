@@ -14,8 +14,12 @@ The planner:
   * a side (no speed law): a side swing at the small reposition torque (toward -X);
   * the face moves away from the target (or is unknown): a reposition swing at that torque, to
     change the face;
-  * a side or reposition swing that left the rover on the same face: the next one from it
-    retry_gain times harder (a gentle swing off a side can rock the rover back onto it for ever).
+  * a side or reposition swing away from the target that left the rover on the same face: the
+    next one from it retry_gain times harder, up to max_reposition_torque_nm (a gentle swing off
+    a side can rock the rover back onto it for ever; a hard one throws it far -X). A swing
+    toward the target is progress and is not escalated.
+  * aim short (aim_fraction of the way, with the range gain): an overshoot toward -X can only
+    be undone upright, which takes face-changing swings that themselves move the rover -X.
 """
 from __future__ import annotations
 
@@ -51,13 +55,15 @@ class TraverseConfig:
     max_torque_nm: float = spec(5e-3, 'largest traverse hop torque', 'N m', lo=0.0, lo_open=True)
     reposition_torque_nm: float = spec(3e-4, 'torque of a swing that only changes the face', 'N m',
                                        lo=0.0, lo_open=True)
+    max_reposition_torque_nm: float = spec(1e-3, 'the hardest face-changing swing (each throws the rover -X: '
+                                           '0.4-1.5 m at 1e-3 N m)', 'N m', lo=0.0, lo_open=True)
     retry_gain: float = spec(3.0, 'a swing that left the face unchanged: the next one from it this much harder',
                              lo=1.0, hi=10.0)
     deploy_a_range_gain: float = spec(2.5, 'deploy A: prior of its whole displacement (flight and bounces) over '
                                       'the speed law\'s flight range (docs/manoeuvres.md)', lo=0.1, hi=20.0)
     deploy_b_range_gain: float = spec(1.4, 'deploy B: the same prior', lo=0.1, hi=20.0)
     range_gain_weight: float = spec(2.0, 'the priors count as this many hops against the hops flown', lo=0.0)
-    aim_fraction: float = spec(0.7, 'aim at this fraction of the remaining distance (an overshoot may need a '
+    aim_fraction: float = spec(0.5, 'aim at this fraction of the remaining distance (an overshoot may need a '
                                'change of face to undo)', lo=0.0, hi=1.0, lo_open=True)
     tolerance_m: float = spec(0.1, 'within this of the target: arrived', 'm', lo=0.0, lo_open=True)
 
@@ -135,10 +141,13 @@ def plan_hop(cfg: TraverseConfig, face: RestingAttitude, x_m: float, target_x_m:
         return TraversePlan(torque, name, direction * per_nm * torque,
                             f'{name}: {torque:.3g} N m for {direction * per_nm * torque:+.3f} m of {remaining:+.3f} m '
                             f'(range gain {gain:.2f})', law_dx_m=direction * law_per_nm * torque)
-    torque = min(cfg.reposition_torque_nm * cfg.retry_gain ** min(retries, 20), cfg.max_torque_nm, top)
+    toward = direction * remaining > 0
+    # a swing that moves toward the target is progress even if the face stays: no escalation
+    harder = 0 if toward else min(retries, 20)
+    torque = min(cfg.reposition_torque_nm * cfg.retry_gain ** harder, cfg.max_reposition_torque_nm, top)
     if face in (RestingAttitude.HINGE_SIDE, RestingAttitude.FAR_SIDE):
-        toward = 'toward' if direction * remaining > 0 else 'away from'
         return TraversePlan(torque, 'side_swing', math.nan,
-                            f'side_swing ({face.name}: moves {toward} the target, no speed law): {torque:.3g} N m')
+                            f'side_swing ({face.name}: moves {"toward" if toward else "away from"} the target, '
+                            f'no speed law): {torque:.3g} N m')
     why = 'the face is unknown' if direction == 0 else 'its manoeuvres move away from the target'
     return TraversePlan(torque, 'reposition', math.nan, f'reposition ({face.name}: {why}): {torque:.3g} N m')
