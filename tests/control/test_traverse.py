@@ -128,7 +128,7 @@ def test_goals_that_end_at_the_target_in_one_tick_each_get_their_outcome():
     assert finished == ['g1', 'g2', 'g3']
 
 
-def test_a_swing_away_from_the_target_that_left_the_face_unchanged_is_repeated_harder():
+def test_a_swing_that_left_the_face_unchanged_is_repeated_harder():
     cfg = TraverseConfig()
     first = plan_hop(cfg, R.HINGE_SIDE, -1.2, -1.0, G, 1.0)
     again = plan_hop(cfg, R.HINGE_SIDE, -1.2, -1.0, G, 1.0, retries=1)
@@ -139,15 +139,13 @@ def test_a_swing_away_from_the_target_that_left_the_face_unchanged_is_repeated_h
     # never above the limit, nor the escape guard
     assert plan_hop(cfg, R.UPSIDE_DOWN, -1.2, -1.0, G, 1.0, retries=50).torque_nm == cfg.max_reposition_torque_nm
     assert plan_hop(cfg, R.FAR_SIDE, -1.2, -1.0, G, 1e-4, retries=50).torque_nm == 1e-4
-    # toward the target a swing is progress: never escalated
-    assert plan_hop(cfg, R.HINGE_SIDE, -0.5, -1.0, G, 1.0, retries=5).torque_nm == cfg.reposition_torque_nm
 
 
 def test_the_controller_swings_harder_off_a_side_it_stayed_on_and_resets_on_a_new_face():
     core = _core()
     c = ControllerConfig()
     _ground(core, 20_000_000, R.HINGE_SIDE)
-    for key in ('g1', 'g2', 'g3'):       # +X: every swing off a side moves the rover away from it
+    for key in ("g1", "g2", "g3"):       # the rover does not move: no progress
         assert core.request_hop(HopMode.TRAVERSE, 0.0, 0.0, int(HopStart.WHEN_SETTLED), key=key, target_x_m=1.0)[0]
     torques, t, face = [], 40_000_000, R.HINGE_SIDE
     for k in range(3):
@@ -187,3 +185,21 @@ def test_the_range_gain_is_learnt_from_the_hops_flown():
     cal.update('side_swing', math.nan, -0.1)    # a swing has no law: ignored
     planned = plan_hop(CFG, R.UPSIDE_DOWN, 0.0, -1.0, G, SAFE, gains=cal)
     assert planned.torque_nm == pytest.approx(CFG.aim_fraction / (PER_NM_B * cal.gain('deploy_B')))
+
+
+def test_a_swing_that_made_progress_is_not_escalated():
+    core = _core()
+    c = ControllerConfig()
+    _ground(core, 20_000_000, R.HINGE_SIDE, position_x_m=-0.5)
+    for key in ('g1', 'g2'):
+        assert core.request_hop(HopMode.TRAVERSE, 0.0, 0.0, int(HopStart.WHEN_SETTLED), key=key, target_x_m=-1.0)[0]
+    torques, t = [], 40_000_000
+    for x_after in (-0.5 - 2 * CFG.min_progress_m, None):
+        out = _ground(core, t, R.HINGE_SIDE, position_x_m=-0.5)
+        assert out.state == S.HOP
+        torques.append(core.hop_torque)
+        out = _ground(core, t + 20_000_000, R.HINGE_SIDE, hinge_rad=c.open_rad, position_x_m=x_after or -0.5)
+        t += 40_000_000
+        if x_after is not None:
+            _ground(core, t - 10_000_000, R.HINGE_SIDE, position_x_m=x_after)
+    assert torques == pytest.approx([CFG.reposition_torque_nm] * 2)

@@ -236,8 +236,8 @@ class ThermalControllerCore:
         self._started: object | None = None
         self._finished: object | None = None
         self._aborted: list = []
-        self._last_plan: tuple[RestingAttitude, str] | None = None   # the last traverse plan's face and manoeuvre
-        self._retries = 0                       # face-changing swings in a row that left the face unchanged
+        self._last_plan: tuple[RestingAttitude, str, float] | None = None   # last traverse plan: face, manoeuvre, x
+        self._retries = 0                       # swings in a row that left the face and x as they were
         self.range_gains = RangeCalibration(cfg.traverse)   # deployments' range over their law's, learnt
         self._flying_plan: tuple[str, float, float] | None = None   # (manoeuvre, law dx, x at its start)
 
@@ -399,11 +399,10 @@ class ThermalControllerCore:
         face = self.resting if self.resting is not None else RestingAttitude.UNKNOWN
         torque, plan_why, manoeuvre = head.torque_nm, '', MANOEUVRE_BY_FACE[face]
         if math.isfinite(head.target_x_m):
-            same = self._last_plan is not None and self._last_plan[0] == face and self._last_plan[1] in CHANGES_FACE
-            self._retries = self._retries + 1 if same else 0
+            self._retries = self._retries + 1 if self._stuck(face, head.target_x_m) else 0
             plan = plan_hop(self.cfg.traverse, face, self.position_x, head.target_x_m, self.cfg.rover.gravity_mps2,
                             self.traverse_safe_torque_nm(), self._retries, self.range_gains)
-            self._last_plan = (face, plan.manoeuvre)
+            self._last_plan = (face, plan.manoeuvre, self.position_x)
             self._flying_plan = (plan.manoeuvre, plan.law_dx_m, self.position_x)
             if plan.torque_nm <= 0.0:              # arrived by the estimate: the goal ends without a hop
                 self._pending_hop = HopOutcome(True, 0.0, 0.0, self.position_x, plan.reason)
@@ -423,6 +422,15 @@ class ThermalControllerCore:
                     resting_confidence=self.resting_confidence, estimated_x_m=self.position_x,
                     manoeuvre_code=MANOEUVRES.index(manoeuvre))
         self._go(S.HOP, f'hop goal accepted: {torque:.4g} N m')
+
+    def _stuck(self, face: RestingAttitude, target_x_m: float) -> bool:
+        """The last traverse hop was a swing from this face that left the rover on it without
+        gaining min_progress_m toward the target."""
+        if self._last_plan is None:
+            return False
+        last_face, manoeuvre, x0 = self._last_plan
+        gained = abs(x0 - target_x_m) - abs(self.position_x - target_x_m)
+        return last_face == face and manoeuvre in CHANGES_FACE and gained < self.cfg.traverse.min_progress_m
 
     def _abort_queue(self, why: str) -> None:
         if self.queue:

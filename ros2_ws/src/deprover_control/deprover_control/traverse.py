@@ -14,10 +14,10 @@ The planner:
   * a side (no speed law): a side swing at the small reposition torque (toward -X);
   * the face moves away from the target (or is unknown): a reposition swing at that torque, to
     change the face;
-  * a side or reposition swing away from the target that left the rover on the same face: the
-    next one from it retry_gain times harder, up to max_reposition_torque_nm (a gentle swing off
-    a side can rock the rover back onto it for ever; a hard one throws it far -X). A swing
-    toward the target is progress and is not escalated.
+  * a side or reposition swing that left the rover on the same face without gaining
+    min_progress_m toward the target: the next one from it retry_gain times harder, up to
+    max_reposition_torque_nm (a gentle swing off the hinge side rocks the rover back onto it
+    for ever; a hard one throws it far -X).
   * aim short (aim_fraction of the way, with the range gain): an overshoot toward -X can only
     be undone upright, which takes face-changing swings that themselves move the rover -X.
 """
@@ -57,6 +57,8 @@ class TraverseConfig:
                                        lo=0.0, lo_open=True)
     max_reposition_torque_nm: float = spec(1e-3, 'the hardest face-changing swing (each throws the rover -X: '
                                            '0.4-1.5 m at 1e-3 N m)', 'N m', lo=0.0, lo_open=True)
+    min_progress_m: float = spec(0.02, 'a swing that gained less than this toward the target (and left the face) '
+                                 'is repeated harder', 'm', lo=0.0)
     retry_gain: float = spec(3.0, 'a swing that left the face unchanged: the next one from it this much harder',
                              lo=1.0, hi=10.0)
     deploy_a_range_gain: float = spec(2.5, 'deploy A: prior of its whole displacement (flight and bounces) over '
@@ -122,8 +124,8 @@ def hop_range_m(speed_per_sqrt_torque: float, angle_rad: float, torque_nm: float
 def plan_hop(cfg: TraverseConfig, face: RestingAttitude, x_m: float, target_x_m: float, gravity_mps2: float,
              max_safe_torque_nm: float, retries: int = 0, gains: RangeCalibration | None = None) -> TraversePlan:
     """The next hop toward target_x_m from x_m, resting on `face` (max_safe_torque_nm: the
-    escape-speed guard's limit; retries: face-changing swings from this face in a row that left it
-    on this face, each raising the next swing's torque by retry_gain; gains: the learnt range gains,
+    escape-speed guard's limit; retries: swings from this face in a row that left it on this face
+    without min_progress_m toward the target, each raising the next swing's torque by retry_gain; gains: the learnt range gains,
     else the priors) [SI]."""
     remaining = target_x_m - x_m
     if abs(remaining) <= cfg.tolerance_m:
@@ -142,9 +144,7 @@ def plan_hop(cfg: TraverseConfig, face: RestingAttitude, x_m: float, target_x_m:
                             f'{name}: {torque:.3g} N m for {direction * per_nm * torque:+.3f} m of {remaining:+.3f} m '
                             f'(range gain {gain:.2f})', law_dx_m=direction * law_per_nm * torque)
     toward = direction * remaining > 0
-    # a swing that moves toward the target is progress even if the face stays: no escalation
-    harder = 0 if toward else min(retries, 20)
-    torque = min(cfg.reposition_torque_nm * cfg.retry_gain ** harder, cfg.max_reposition_torque_nm, top)
+    torque = min(cfg.reposition_torque_nm * cfg.retry_gain ** min(retries, 20), cfg.max_reposition_torque_nm, top)
     if face in (RestingAttitude.HINGE_SIDE, RestingAttitude.FAR_SIDE):
         return TraversePlan(torque, 'side_swing', math.nan,
                             f'side_swing ({face.name}: moves {"toward" if toward else "away from"} the target, '
