@@ -194,7 +194,7 @@ def test_a_swing_that_made_progress_is_not_escalated():
     for key in ('g1', 'g2'):
         assert core.request_hop(HopMode.TRAVERSE, 0.0, 0.0, int(HopStart.WHEN_SETTLED), key=key, target_x_m=-1.0)[0]
     torques, t = [], 40_000_000
-    for x_after in (-0.5 - 2 * CFG.min_progress_m, None):
+    for x_after in (-0.5 - 2 * max(CFG.min_progress_m, CFG.min_progress_fraction * 0.5), None):
         out = _ground(core, t, R.HINGE_SIDE, position_x_m=-0.5)
         assert out.state == S.HOP
         torques.append(core.hop_torque)

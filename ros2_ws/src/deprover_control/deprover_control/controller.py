@@ -425,12 +425,14 @@ class ThermalControllerCore:
 
     def _stuck(self, face: RestingAttitude, target_x_m: float) -> bool:
         """The last traverse hop was a swing from this face that left the rover on it without
-        gaining min_progress_m toward the target."""
+        gaining min_progress_m (or min_progress_fraction of the way) toward the target."""
         if self._last_plan is None:
             return False
         last_face, manoeuvre, x0 = self._last_plan
+        t = self.cfg.traverse
         gained = abs(x0 - target_x_m) - abs(self.position_x - target_x_m)
-        return last_face == face and manoeuvre in CHANGES_FACE and gained < self.cfg.traverse.min_progress_m
+        enough = max(t.min_progress_m, t.min_progress_fraction * abs(x0 - target_x_m))
+        return last_face == face and manoeuvre in CHANGES_FACE and gained < enough
 
     def _abort_queue(self, why: str) -> None:
         if self.queue:

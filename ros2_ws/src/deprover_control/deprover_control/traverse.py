@@ -15,7 +15,7 @@ The planner:
   * the face moves away from the target (or is unknown): a reposition swing at that torque, to
     change the face;
   * a side or reposition swing that left the rover on the same face without gaining
-    min_progress_m toward the target: the next one from it retry_gain times harder, up to
+    min_progress_m, or min_progress_fraction of the way, toward the target: the next one from it retry_gain times harder, up to
     max_reposition_torque_nm (a gentle swing off the hinge side rocks the rover back onto it
     for ever; a hard one throws it far -X).
   * aim short (aim_fraction of the way, with the range gain): an overshoot toward -X can only
@@ -55,10 +55,13 @@ class TraverseConfig:
     max_torque_nm: float = spec(5e-3, 'largest traverse hop torque', 'N m', lo=0.0, lo_open=True)
     reposition_torque_nm: float = spec(3e-4, 'torque of a swing that only changes the face', 'N m',
                                        lo=0.0, lo_open=True)
-    max_reposition_torque_nm: float = spec(1e-3, 'the hardest face-changing swing (each throws the rover -X: '
-                                           '0.4-1.5 m at 1e-3 N m)', 'N m', lo=0.0, lo_open=True)
+    max_reposition_torque_nm: float = spec(3e-3, 'the hardest face-changing swing (off the hinge side only 3e-3 '
+                                           'N m changed the face; from the others it throws the rover metres -X)',
+                                           'N m', lo=0.0, lo_open=True)
     min_progress_m: float = spec(0.02, 'a swing that gained less than this toward the target (and left the face) '
                                  'is repeated harder', 'm', lo=0.0)
+    min_progress_fraction: float = spec(0.1, '... or less than this fraction of the distance it had to go',
+                                        lo=0.0, hi=1.0)
     retry_gain: float = spec(3.0, 'a swing that left the face unchanged: the next one from it this much harder',
                              lo=1.0, hi=10.0)
     deploy_a_range_gain: float = spec(2.5, 'deploy A: prior of its whole displacement (flight and bounces) over '
