@@ -203,3 +203,31 @@ def test_a_swing_that_made_progress_is_not_escalated():
         if x_after is not None:
             _ground(core, t - 10_000_000, R.HINGE_SIDE, position_x_m=x_after)
     assert torques == pytest.approx([CFG.reposition_torque_nm] * 2)
+
+
+@pytest.mark.parametrize('face', [R.UPSIDE_DOWN, R.HINGE_SIDE, R.FAR_SIDE])
+def test_past_the_target_on_a_face_that_only_moves_away_it_holds(face):
+    # started at 0 toward -1, now at -1.2: only the upright rover moves +X; from these faces any
+    # swing throws it further -X, so it holds instead of running away
+    p = plan_hop(CFG, face, -1.2, -1.0, G, SAFE, start_x_m=0.0)
+    assert p.manoeuvre == 'hold' and p.torque_nm == 0.0
+    # upright it comes back with deploy A; short of the target it goes on; start unknown: no hold
+    assert plan_hop(CFG, R.UPRIGHT, -1.2, -1.0, G, SAFE, start_x_m=0.0).manoeuvre == 'deploy_A'
+    assert plan_hop(CFG, face, -0.7, -1.0, G, SAFE, start_x_m=0.0).manoeuvre != 'hold'
+    assert plan_hop(CFG, face, -1.2, -1.0, G, SAFE).manoeuvre != 'hold'
+    # a +X traverse that has not reached its target yet keeps trying to change the face
+    assert plan_hop(CFG, face, 0.5, 1.0, G, SAFE, start_x_m=0.0).torque_nm > 0.0
+
+
+def test_the_controller_holds_past_the_target_and_ends_the_goal():
+    core = _core()
+    _ground(core, 20_000_000, R.UPSIDE_DOWN, position_x_m=0.0)
+    for key in ('g1', 'g2'):
+        assert core.request_hop(HopMode.TRAVERSE, 0.0, 0.0, int(HopStart.WHEN_SETTLED), key=key, target_x_m=-1.0)[0]
+    out = _ground(core, 40_000_000, R.UPSIDE_DOWN, position_x_m=0.0)
+    assert out.state == S.HOP                      # deploy B from the start
+    _ground(core, 60_000_000, R.UPSIDE_DOWN, hinge_rad=ControllerConfig().open_rad, position_x_m=-1.3)
+    finished = [_ground(core, t, R.UPSIDE_DOWN, position_x_m=-1.3) for t in (80_000_000, 100_000_000)]
+    done = [o.hop_done for o in finished if o.hop_done is not None]
+    assert done and done[-1].success and done[-1].reason.startswith('hold: past the target')
+    assert core.state == S.CLOSED and not core.queue

@@ -239,6 +239,7 @@ class ThermalControllerCore:
         self._last_plan: tuple[RestingAttitude, str, float] | None = None   # last traverse plan: face, manoeuvre, x
         self._retries = 0                       # swings in a row that left the face and x as they were
         self.range_gains = RangeCalibration(cfg.traverse)   # deployments' range over their law's, learnt
+        self._traverse_start: tuple[float, float] | None = None   # (x where the traverse began, its target)
         self._flying_plan: tuple[str, float, float] | None = None   # (manoeuvre, law dx, x at its start)
 
     @property
@@ -400,11 +401,14 @@ class ThermalControllerCore:
         torque, plan_why, manoeuvre = head.torque_nm, '', MANOEUVRE_BY_FACE[face]
         if math.isfinite(head.target_x_m):
             self._retries = self._retries + 1 if self._stuck(face, head.target_x_m) else 0
+            if self._traverse_start is None or self._traverse_start[1] != head.target_x_m:
+                self._traverse_start = (self.position_x, head.target_x_m)
             plan = plan_hop(self.cfg.traverse, face, self.position_x, head.target_x_m, self.cfg.rover.gravity_mps2,
-                            self.traverse_safe_torque_nm(), self._retries, self.range_gains)
+                            self.traverse_safe_torque_nm(), self._retries, self.range_gains, self._traverse_start[0])
             self._last_plan = (face, plan.manoeuvre, self.position_x)
             self._flying_plan = (plan.manoeuvre, plan.law_dx_m, self.position_x)
-            if plan.torque_nm <= 0.0:              # arrived by the estimate: the goal ends without a hop
+            if plan.torque_nm <= 0.0:              # arrived (or holding): the goal ends without a hop
+                self._flying_plan = None
                 self._pending_hop = HopOutcome(True, 0.0, 0.0, self.position_x, plan.reason)
                 self._finished, self.active = self.active, None
                 self._event(Severity.ACTIVITY_HI, EventCode.HOP_FINISHED, f'hop finished: {plan.reason}',
@@ -618,8 +622,15 @@ class ThermalControllerCore:
             return fast
         if self.state == S.CLOSE_BEFORE_LANDING:
             # closed: the landing itself at the fast rate; the bounce flights after it are
-            # ballistic, coasting (the contact dynamics between them are not)
-            return seconds_to_ns(c.flight_period_s) if self._coasting() else fast
+            # ballistic, coasting (the contact dynamics between them are not), up to the
+            # predicted touchdown: an impact inside a long sample is rotated into the world at
+            # the sample's mid attitude, off by the spin over half of it (dead reckoning)
+            if not self._coasting():
+                return fast
+            period = c.flight_period_s
+            if math.isfinite(self.last_ttl_s):
+                period = min(period, self.last_ttl_s)
+            return max(fast, seconds_to_ns(period))
         if self.state in (S.OPEN, S.FLIGHT_CLOSED):
             period = c.flight_period_s
             if math.isfinite(self.last_ttl_s):

@@ -7,6 +7,9 @@ swing off either side goes -X. The distance of deploy A and B follows the paper'
 v = c sqrt(T), and the ballistic range at the hop angle alpha: dx = c^2 T sin(2 alpha) / g.
 The planner:
   * at the target (within the tolerance, by the estimate): no hop;
+  * past the target (on the other side of it from the traverse's start) on a face whose every
+    manoeuvre moves away from it: hold, no hop (the swings that would change the face throw the
+    rover further, harder each time: a traverse ran away by 10 m that way);
   * the face moves toward the target and has a speed law: the torque for aim_fraction of the
     remaining distance, with the range of the law's flight times a range gain (the bounces and
     the slide after it; a prior, then learnt from the hops flown: RangeCalibration), within
@@ -29,7 +32,7 @@ from dataclasses import dataclass
 from deprover_control.enums import RestingAttitude
 from deprover_control.params import DEG, check_fields, spec
 
-MANOEUVRES = ('unknown', 'deploy_A', 'deploy_B', 'side_swing', 'reposition', 'at_target')
+MANOEUVRES = ('unknown', 'deploy_A', 'deploy_B', 'side_swing', 'reposition', 'at_target', 'hold')
 """Manoeuvre names; the HOP_STARTED event carries the index (`manoeuvre_code`)."""
 CHANGES_FACE = ('side_swing', 'reposition')
 """Manoeuvres flown to change the face (a repeat from the same face is harder: `retry_gain`)."""
@@ -83,7 +86,7 @@ class TraverseConfig:
 @dataclass(frozen=True)
 class TraversePlan:
     torque_nm: float             # 0: no hop
-    manoeuvre: str               # 'at_target', 'deploy_A', 'deploy_B', 'side_swing', 'reposition'
+    manoeuvre: str               # 'at_target', 'hold', 'deploy_A', 'deploy_B', 'side_swing', 'reposition'
     expected_dx_m: float         # the speed law's flight range times the range gain (NaN for a swing) [m]
     reason: str
     law_dx_m: float = math.nan   # the speed law's flight range alone [m]
@@ -125,11 +128,12 @@ def hop_range_m(speed_per_sqrt_torque: float, angle_rad: float, torque_nm: float
 
 
 def plan_hop(cfg: TraverseConfig, face: RestingAttitude, x_m: float, target_x_m: float, gravity_mps2: float,
-             max_safe_torque_nm: float, retries: int = 0, gains: RangeCalibration | None = None) -> TraversePlan:
+             max_safe_torque_nm: float, retries: int = 0, gains: RangeCalibration | None = None,
+             start_x_m: float = math.nan) -> TraversePlan:
     """The next hop toward target_x_m from x_m, resting on `face` (max_safe_torque_nm: the
     escape-speed guard's limit; retries: swings from this face in a row that left it on this face
     without min_progress_m toward the target, each raising the next swing's torque by retry_gain; gains: the learnt range gains,
-    else the priors) [SI]."""
+    else the priors; start_x_m: where the traverse began, NaN if unknown) [SI]."""
     remaining = target_x_m - x_m
     if abs(remaining) <= cfg.tolerance_m:
         return TraversePlan(0.0, 'at_target', 0.0, f'at the target: x = {x_m:+.3f} m, target {target_x_m:+.3f} m')
@@ -137,6 +141,10 @@ def plan_hop(cfg: TraverseConfig, face: RestingAttitude, x_m: float, target_x_m:
             RestingAttitude.UPSIDE_DOWN: ('deploy_B', cfg.deploy_b_speed_per_sqrt_torque, cfg.deploy_b_angle_rad)}
     direction = FACE_DIRECTION[face]
     top = min(cfg.max_torque_nm, max_safe_torque_nm)
+    overshot = math.isfinite(start_x_m) and (start_x_m - target_x_m) * (x_m - target_x_m) < 0
+    if overshot and face != RestingAttitude.UNKNOWN and direction * remaining < 0:
+        return TraversePlan(0.0, 'hold', 0.0, f'hold: past the target (x = {x_m:+.3f} m, target {target_x_m:+.3f} m) '
+                                              f'and every manoeuvre from {face.name} moves away from it')
     if face in laws and direction * remaining > 0:
         name, c, angle = laws[face]
         law_per_nm = hop_range_m(c, angle, 1.0, gravity_mps2)
