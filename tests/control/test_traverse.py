@@ -231,3 +231,25 @@ def test_the_controller_holds_past_the_target_and_ends_the_goal():
     done = [o.hop_done for o in finished if o.hop_done is not None]
     assert done and done[-1].success and done[-1].reason.startswith('hold: past the target')
     assert core.state == S.CLOSED and not core.queue
+
+
+def test_a_hop_ends_only_once_the_rover_has_stopped_sliding():
+    # on the ground, not rotating, but the estimator sees a slide (no resting face): the hop
+    # goes on; once it is still (a face known), it ends
+    c = ControllerConfig()
+    core = _core()
+    _ground(core, 20_000_000, R.UPRIGHT)
+    assert core.request_hop(HopMode.TORQUE, 1e-3, 0.0, int(HopStart.NOW))[0]
+    t = 40_000_000
+    core.tick(Inputs(t, attitude_rad=0.0, rate_radps=0.0, phase=Phase.IN_FLIGHT, hinge_rad=0.0,
+                     time_to_landing_s=100.0, time_since_liftoff_s=0.0, resting=R.UNKNOWN))
+    core.tick(Inputs(t + 20_000_000, attitude_rad=0.0, rate_radps=0.0, phase=Phase.IN_FLIGHT, hinge_rad=0.0,
+                     time_to_landing_s=1.0, time_since_liftoff_s=0.02, resting=R.UNKNOWN))
+    t += 40_000_000
+    end = t + int((c.settle_s + 0.5 * c.resting_wait_s) * 1e9)
+    while t < end:
+        core.temperature(t, kelvin(30.0))
+        assert _ground(core, t, R.UNKNOWN).state == S.CLOSE_BEFORE_LANDING
+        t += 20_000_000
+    core.temperature(t, kelvin(30.0))
+    assert _ground(core, t, R.UPRIGHT).state == S.CLOSED

@@ -679,7 +679,11 @@ class ThermalControllerCore:
             return
         if self.ground_since_ns is None:
             self.ground_since_ns = self.now_ns
-        if self.now_ns - self.ground_since_ns >= seconds_to_ns(c.settle_s):
+        # not rotating for settle_s, and still by the estimator (no slide: its resting face is
+        # known), or not rotating for resting_wait_s more (a pose it cannot classify)
+        steady_ns = self.now_ns - self.ground_since_ns
+        still = self.resting is None or self.resting != RestingAttitude.UNKNOWN
+        if steady_ns >= seconds_to_ns(c.settle_s) and (still or steady_ns >= seconds_to_ns(c.settle_s + c.resting_wait_s)):
             closed = abs(self.hinge_at_touchdown) <= c.closed_tolerance_rad
             self.hops_completed += 1
             self._end_hop(closed, 'landed closed' if closed else
