@@ -253,3 +253,11 @@ def test_a_hop_ends_only_once_the_rover_has_stopped_sliding():
         t += 20_000_000
     core.temperature(t, kelvin(30.0))
     assert _ground(core, t, R.UPRIGHT).state == S.CLOSED
+
+
+def test_a_deployment_whose_smallest_hop_would_overshoot_further_holds():
+    smallest = CFG.min_torque_nm * PER_NM_B * GAIN_B         # about 0.25 m
+    p = plan_hop(CFG, R.UPSIDE_DOWN, -0.89, -0.89 - 0.45 * smallest, G, SAFE, start_x_m=0.0)
+    assert p.manoeuvre == 'hold' and p.torque_nm == 0.0
+    p = plan_hop(CFG, R.UPSIDE_DOWN, -0.89, -0.89 - 0.6 * smallest, G, SAFE, start_x_m=0.0)
+    assert p.manoeuvre == 'deploy_B' and p.torque_nm == CFG.min_torque_nm

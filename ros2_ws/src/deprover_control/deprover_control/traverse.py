@@ -7,6 +7,8 @@ swing off either side goes -X. The distance of deploy A and B follows the paper'
 v = c sqrt(T), and the ballistic range at the hop angle alpha: dx = c^2 T sin(2 alpha) / g.
 The planner:
   * at the target (within the tolerance, by the estimate): no hop;
+  * a deployment whose smallest hop (min_torque_nm) would end, as expected, further from the
+    target than the rover is: hold (the next 0.1-0.3 m is the side swings' or nothing);
   * past the target (on the other side of it from the traverse's start) on a face whose every
     manoeuvre moves away from it: hold, no hop (the swings that would change the face throw the
     rover further, harder each time: a traverse ran away by 10 m that way);
@@ -151,6 +153,10 @@ def plan_hop(cfg: TraverseConfig, face: RestingAttitude, x_m: float, target_x_m:
         gain = (gains or RangeCalibration(cfg)).gain(name)
         per_nm = law_per_nm * gain
         torque = max(cfg.min_torque_nm, min(top, cfg.aim_fraction * abs(remaining) / per_nm))
+        expected = direction * per_nm * torque
+        if abs(remaining - expected) >= abs(remaining):
+            return TraversePlan(0.0, 'hold', 0.0, f'hold: the smallest {name} ({torque:.3g} N m, {expected:+.3f} m '
+                                                  f'expected) would end further from the target than {remaining:+.3f} m')
         return TraversePlan(torque, name, direction * per_nm * torque,
                             f'{name}: {torque:.3g} N m for {direction * per_nm * torque:+.3f} m of {remaining:+.3f} m '
                             f'(range gain {gain:.2f})', law_dx_m=direction * law_per_nm * torque)
