@@ -255,3 +255,39 @@ def test_time_to_landing_is_unknown_without_an_upward_liftoff():
                                             (TWO_PI + 0.1, 0.1)])
 def test_wrap_pi_maps_into_minus_pi_pi(angle, wrapped):
     assert wrap_pi(angle) == pytest.approx(wrapped, abs=1e-15)      # one fmod
+
+
+# ---------------------------------------------------------------------- alignment and the still test
+def test_a_first_sun_sample_far_from_the_prior_aligns_and_later_ones_are_fused():
+    rig = Rig()                                   # prior: 0 rad (upright), std 0.1 rad
+    est = rig.step(sun=(ALPHA - math.pi, True))   # the rover is upside down
+    assert wrap_pi(est.attitude_rad - math.pi) == pytest.approx(0.0, abs=1e-12)
+    assert est.covariance[0] == pytest.approx(CFG.sun_noise_std_rad ** 2)
+    assert est.covariance[1] == 0.0, 'the gyro bias is not pulled by the alignment'
+    est = rig.step(sun=(ALPHA - math.pi - 0.1, True))   # 0.1 rad off: fused, not re-aligned
+    assert 0.0 < wrap_pi(est.attitude_rad - math.pi) < 0.1
+
+
+def _still_after(rig: Rig, accel, n: int = 60, sun: bool = True):
+    for _ in range(n):                           # 1.2 s, not rotating
+        rig.step(accel=accel, sun=(ALPHA, True) if sun else None)
+    return rig.core
+
+
+def test_a_rover_at_rest_is_still_and_a_sliding_one_is_not():
+    from deprover_control.estimator import STILL_RESET_S
+    assert _still_after(Rig(), REST).still_s > STILL_RESET_S
+    # sliding without rotating: friction decelerates it at mu' g (0.4), tilting the force by 22 deg
+    sliding = _still_after(Rig(), (-0.4 * G, G))
+    assert sliding.still_s == 0.0 and sliding.v_b[0] < -0.4 * G * 1.0, 'the slide is integrated'
+    # a rover pushed up by a sinking contact: the force's size is off by 15 %
+    assert _still_after(Rig(), (0.0, 1.15 * G)).still_s == 0.0
+
+
+def test_without_the_sun_a_resting_rover_is_still_whatever_the_attitude_prior():
+    # resting on its far side (B's -X face down: the ground's reaction along B's +x) with the
+    # prior saying upright and no sun to correct it: the size of the force decides
+    core = _still_after(Rig(), (G, 0.0), sun=False)
+    from deprover_control.estimator import STILL_RESET_S
+    assert core.still_s > STILL_RESET_S and not core.aligned
+    assert np.all(core.v_b == 0.0), 'still: the velocity is zeroed, no misrotated gravity integrated'

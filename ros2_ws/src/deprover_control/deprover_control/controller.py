@@ -60,12 +60,14 @@ class ControllerConfig:
     temperature_stale_s: float = spec(5.0, 'temperature older than this: SAFE', 's', lo=0.0, lo_open=True)
     max_hop_torque_nm: float = spec(0.1, 'largest hop torque a goal may ask for', 'N m', lo=0.0, lo_open=True)
     resting_wait_s: float = spec(30.0, 'a due WHEN_SETTLED hop waits this long on the ground for the resting '
-                                       'attitude to be known, then starts anyway', 's', lo=0.0, hi=3600.0)
+                                       'attitude to be known, then starts anyway; a landed hop not yet still by '
+                                       'the estimator ends this long after settle_s', 's', lo=0.0, hi=3600.0)
     speed_per_sqrt_torque: float = spec(0.724, 'hop speed model v = c sqrt(T) (scripts/deprover sweep torque)',
                                         'm/s/sqrt(N m)', lo=0.0, lo_open=True)
     close_margin_s: float = spec(8.0, 'close the lid this long before the predicted landing', 's',
                                  lo=0.0, lo_open=True)
-    settle_s: float = spec(3.0, 'on the ground and steady this long: the hop is over', 's', lo=0.0, lo_open=True)
+    settle_s: float = spec(3.0, 'on the ground, not rotating this long and still by the estimator (a resting '
+                                'face known): the hop is over', 's', lo=0.0, lo_open=True)
     max_push_s: float = spec(30.0, 'HOP without lift-off this long: aborted', 's', lo=0.0, lo_open=True)
     lid_torque_nm: float = spec(5e-3, 'torque limit of the lid angle loop', 'N m', lo=0.0, lo_open=True)
     lid_rate_radps: float = spec(1.0, 'rate limit of the lid angle loop', 'rad/s', lo=0.0, lo_open=True)
@@ -400,9 +402,11 @@ class ThermalControllerCore:
         face = self.resting if self.resting is not None else RestingAttitude.UNKNOWN
         torque, plan_why, manoeuvre = head.torque_nm, '', MANOEUVRE_BY_FACE[face]
         if math.isfinite(head.target_x_m):
-            self._retries = self._retries + 1 if self._stuck(face, head.target_x_m) else 0
             if self._traverse_start is None or self._traverse_start[1] != head.target_x_m:
+                # a new traverse (a new target): its start, no retries or plan carried over
                 self._traverse_start = (self.position_x, head.target_x_m)
+                self._last_plan, self._retries = None, 0
+            self._retries = self._retries + 1 if self._stuck(face, head.target_x_m) else 0
             plan = plan_hop(self.cfg.traverse, face, self.position_x, head.target_x_m, self.cfg.rover.gravity_mps2,
                             self.traverse_safe_torque_nm(), self._retries, self.range_gains, self._traverse_start[0])
             self._last_plan = (face, plan.manoeuvre, self.position_x)
@@ -614,7 +618,8 @@ class ThermalControllerCore:
         """The period to the next tick, chosen by the mode: fast while the hinge moves or the
         rover is in contact dynamics; the flight period in ballistic flight with the lid settled,
         shortened to tick at the next law switch and at the close-before-landing margin (closed
-        and bouncing after the landing: the flight period while off the ground); the rest period
+        and bouncing after the landing: the flight period while off the ground, shortened to tick
+        at the predicted touchdown); the rest period
         at rest, shortened to tick at the next scheduled goal [ns]."""
         c = self.cfg
         fast = seconds_to_ns(c.fast_period_s)

@@ -178,12 +178,12 @@ class AttitudeEstimatorCore:
         if imu_ok and dt > 0:
             self._integrate_velocity(dt, accel_b, gyro_radps, hinge)
         if self.open_count == 1:
-            self._open_v = self._com_velocity(hinge)     # at the first open sample: the lift-off velocity
+            self._open_v = self._com_velocity(self.hinge)   # at the first open sample: the lift-off velocity
         if liftoff:
             self.liftoff_v = self._open_v
             theta = self.hinge[0] if self.hinge is not None else 0.0
             self.liftoff_height_m = reach_m(self.cfg.rover, float(self.x[0]), theta)
-        self._dead_reckon(dt, hinge)
+        self._dead_reckon(dt, self.hinge)
         self._share = self._spin_share(self.hinge)
         est = self._estimate(stamp_ns, liftoff, touchdown)
         if self.rejected > rejected_before:
@@ -261,13 +261,17 @@ class AttitudeEstimatorCore:
                             hinge: tuple[float, float] | None) -> None:
         if self.phase != Phase.ON_GROUND and self.open_count != 1:
             return          # in flight, but the first open sample (it holds the lift-off) is integrated
-        fx, fz = rotate(self.x[0] - 0.5 * gyro * dt, accel_b)
+        fx, fz = rotate(self.x[0] - 0.5 * (gyro - self.x[1]) * dt, accel_b)
         self.v_b += np.array([fx, fz - self.cfg.gravity_mps2]) * dt
         hinge_rate = abs(hinge[1]) if hinge is not None else 0.0
-        # the rotated force's uncertainty grows with the attitude's (3 sigma): without the sun for
-        # long, a sliding rover cannot be told from a still one
+        # the specific force is the ground's reaction alone: its size g (needs no attitude) and,
+        # once the sun has aligned the attitude, its direction up (a sliding rover's friction
+        # tilts it by atan(mu') but changes its size by only 8 %); the direction test allows
+        # for the attitude's uncertainty (3 sigma)
         g = self.cfg.gravity_mps2
-        unloaded = math.hypot(fx, fz - g) < g * (self.cfg.still_accel_fraction + 3.0 * math.sqrt(self.p[0, 0]))
+        frac = self.cfg.still_accel_fraction
+        unloaded = abs(math.hypot(*accel_b) - g) < frac * g and (
+            not self.aligned or math.hypot(fx, fz - g) < g * (frac + 3.0 * math.sqrt(self.p[0, 0])))
         if (abs(gyro - self.x[1]) < self.cfg.still_rate_radps and hinge_rate < self.cfg.still_rate_radps
                 and unloaded):
             self.still_s += dt

@@ -17,8 +17,10 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from deprover_sim.errors import UsageError
+from deprover_sim.mission.orchestrator import TARGET_TOLERANCE_M as TOLERANCE_M
 
 MAX_JOBS = 8
+MAX_SEEDS = 10_000
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -31,15 +33,17 @@ def parse_seeds(text: str) -> list[int]:
             b = int(hi) if sep else a
         except ValueError:
             raise UsageError(f'--seeds {text!r}: expected A-B or A,B,C (integers in [0, 2^31))') from None
-        if not (0 <= a <= b < 2 ** 31) or b - a > 10_000:
-            raise UsageError(f'--seeds {text!r}: each seed in [0, 2^31), ranges ascending, at most 10001 seeds')
+        if not (0 <= a <= b < 2 ** 31) or b - a >= MAX_SEEDS:
+            raise UsageError(f'--seeds {text!r}: each seed in [0, 2^31), ranges ascending, at most {MAX_SEEDS} seeds')
         seeds.extend(range(a, b + 1))
+        if len(seeds) > MAX_SEEDS:
+            raise UsageError(f'--seeds {text!r}: at most {MAX_SEEDS} seeds')
     return sorted(set(seeds))
 
 
 def _row(seed: int, summary: dict | None, code: int | None) -> dict:
     if summary is None:
-        return {'seed': seed, 'exit_code': code, 'reached_target': False, 'error': 'no summary.json'}
+        return {'seed': seed, 'exit_code': code, 'reached_target': False, 'error': 'no readable summary.json'}
     hops = [h for h in summary.get('hops', []) if h.get('lifted_off')]
     return {'seed': seed, 'exit_code': summary.get('exit_code', code), 'reached_target': summary.get('reached_target'),
             'final_x_m': summary.get('final_x_m'), 'hops_flown': len(hops),
@@ -64,8 +68,11 @@ def _run_one(seed: int, args: argparse.Namespace, out: Path) -> dict:
 
 
 def _load(run_dir: Path) -> dict | None:
-    p = run_dir / 'summary.json'
-    return json.loads(p.read_text()) if p.exists() else None
+    """The run's summary.json, None if it is missing or unreadable (a run killed mid-write)."""
+    try:
+        return json.loads((run_dir / 'summary.json').read_text())
+    except (OSError, ValueError):
+        return None
 
 
 def tabulate(rows: list[dict], target_x_m: float, max_hops: int) -> dict:
@@ -82,15 +89,18 @@ def tabulate(rows: list[dict], target_x_m: float, max_hops: int) -> dict:
 
 
 def markdown(table: dict) -> str:
-    lines = [f"Traverse to x = {table['target_x_m']:g} m (within 0.1 m, at most {table['max_hops']} hops): "
+    lines = [f"Traverse to x = {table['target_x_m']:g} m (within {TOLERANCE_M:g} m, at most {table['max_hops']} hops): "
              f"{table['reached']} of {table['seeds']} seeds reached, {table['landings_open']} landings with the lid open.",
              '', '| seed | reached | final x [m] | hops flown | manoeuvres | max T [degC] |', '|---|---|---|---|---|---|']
     for r in table['runs']:
         fx = r.get('final_x_m')
         tmax = r.get('temperature_max_c')
-        lines.append(f"| {r['seed']} | {'yes' if r.get('reached_target') else 'no'} | "
-                     f"{fx:+.3f} | {r.get('hops_flown', '-')} | {', '.join(r.get('manoeuvres') or [])} | "
-                     f"{tmax:.1f} |" if fx is not None and tmax is not None else f"| {r['seed']} | no | - | - | - | - |")
+        if fx is None:
+            lines.append(f"| {r['seed']} | no | - | - | {r.get('error', '-')} | - |")
+            continue
+        lines.append(f"| {r['seed']} | {'yes' if r.get('reached_target') else 'no'} | {fx:+.3f} | "
+                     f"{r.get('hops_flown', '-')} | {', '.join(r.get('manoeuvres') or [])} | "
+                     f"{f'{tmax:.1f}' if tmax is not None else '-'} |")
     return '\n'.join(lines) + '\n'
 
 
@@ -101,7 +111,7 @@ def plot(table: dict, path: Path) -> str:
     rows = [r for r in table['runs'] if r.get('final_x_m') is not None]
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3.8))
     t = table['target_x_m']
-    ax1.axhspan(t - 0.1, t + 0.1, color='#c8f0c8', label='target +- 0.1 m')
+    ax1.axhspan(t - TOLERANCE_M, t + TOLERANCE_M, color='#c8f0c8', label=f'target +- {TOLERANCE_M:g} m')
     ax1.scatter([r['seed'] for r in rows], [r['final_x_m'] for r in rows],
                 c=['C2' if r.get('reached_target') else 'C3' for r in rows], zorder=3)
     ax1.set_xlabel('seed')
@@ -121,29 +131,46 @@ def plot(table: dict, path: Path) -> str:
 
 
 def _traverse_seeds(args: argparse.Namespace) -> int:
-    if not (math.isfinite(args.target_x) and abs(args.target_x) <= 1e4):
+    if args.target_x is None and not args.from_dir:
+        raise UsageError('--target-x is required (the traverse target [m], in [-1e4, 1e4])')
+    if args.target_x is None:
+        args.target_x = math.nan          # taken from the runs' summaries
+    elif not (math.isfinite(args.target_x) and abs(args.target_x) <= 1e4):
         raise UsageError(f'--target-x = {args.target_x} is outside the allowed range [-1e4, 1e4] m')
     if not 1 <= args.max_hops <= 1000:
         raise UsageError(f'--max-hops = {args.max_hops} is outside the allowed range [1, 1000]')
     if not 1 <= args.jobs <= MAX_JOBS:
         raise UsageError(f'--jobs = {args.jobs} is outside the allowed range [1, {MAX_JOBS}]')
     seeds = parse_seeds(args.seeds)
-    out = Path(args.from_dir or args.out or f'out/traverse-seeds-{time.strftime("%Y%m%d-%H%M%S")}')
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise UsageError(f'--out {out}: cannot create it ({err.strerror})') from None
+    if args.from_dir:
+        out = Path(args.from_dir)
+        if not out.is_dir():
+            raise UsageError(f'--from {out}: no such folder (the OUT of an earlier traverse-seeds run)')
+    else:
+        out = Path(args.out or f'out/traverse-seeds-{time.strftime("%Y%m%d-%H%M%S")}')
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            raise UsageError(f'--out {out}: cannot create it ({err.strerror})') from None
     if args.from_dir:
         rows = [_row(s, _load(out / f'seed{s}'), None) for s in seeds]
+        # label the table with what the runs were given, not this command line's flags
+        given = [_load(out / f'seed{s}') for s in seeds]
+        targets = {g.get('target_x_m') for g in given if g}
+        if len(targets) == 1:
+            args.target_x = float(targets.pop())
     else:
         print(f'[traverse-seeds] {len(seeds)} runs to x = {args.target_x:g} m, {args.jobs} at a time; output {out}',
               flush=True)
         with ThreadPoolExecutor(args.jobs) as pool:
             rows = list(pool.map(lambda s: _run_one(s, args, out), seeds))
     table = tabulate(rows, args.target_x, args.max_hops)
-    (out / 'traverse_seeds.json').write_text(json.dumps(table, indent=2, default=float))
-    (out / 'traverse_seeds.md').write_text(markdown(table))
-    table['plot'] = plot(table, out / 'traverse_seeds.png')
+    try:
+        (out / 'traverse_seeds.json').write_text(json.dumps(table, indent=2, default=float))
+        (out / 'traverse_seeds.md').write_text(markdown(table))
+        table['plot'] = plot(table, out / 'traverse_seeds.png')
+    except OSError as err:
+        raise UsageError(f'--out {out}: cannot write the table ({err.strerror})') from None
     print(markdown(table))
     print(f'[traverse-seeds] {out / "traverse_seeds.json"}, {out / "traverse_seeds.md"}, {table["plot"]}')
     return 0 if table['reached'] == table['seeds'] else 1
@@ -151,7 +178,7 @@ def _traverse_seeds(args: argparse.Namespace) -> int:
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser('traverse-seeds', help='the same traverse for each sensor-noise seed; the distribution')
-    p.add_argument('--target-x', type=float, required=True, metavar='M', help='traverse target x [m]')
+    p.add_argument('--target-x', type=float, metavar='M', help='traverse target x [m] (required unless --from)')
     p.add_argument('--seeds', default='1-10', help="seeds: 'A-B' or 'A,B,C' (default 1-10)")
     p.add_argument('--max-hops', type=int, default=20, metavar='N', help='hop budget per run (20)')
     p.add_argument('--jobs', type=int, default=2, help=f'runs at a time [1, {MAX_JOBS}] (2)')
