@@ -174,7 +174,9 @@ def test_ros2_topic_list_and_echo_see_a_live_publisher(ros):
     thread = threading.Thread(target=publish_until_stopped, daemon=True)
     thread.start()
     try:
-        listing = _ros2('topic', 'list', '-t', '--spin-time', '2', env=env)
+        # discovery of a new participant takes one announcement round; 2 s was missed once with
+        # both cores busy (two simulations beside the suite): the listing spins 5 s
+        listing = _ros2('topic', 'list', '-t', '--spin-time', '5', env=env)
         echo = _ros2('topic', 'echo', '/test/events', '--once', '--timeout', '20', env=env)
     finally:
         stop.set()
