@@ -254,32 +254,35 @@ def test_an_unclosed_bag_is_salvaged_up_to_its_last_flushed_chunk(tmp_path, miss
     assert json.loads(run.stdout)['message_counts']['/imu'] > 500
 
 
-def test_a_four_hop_traverse_reaches_its_target_and_reports_each_hop(tmp_path):
-    # seed 9, deterministic (measured in the seed table, README): upright, the target behind ->
-    # a reposition swing (3e-4 N m, +0.12 m, lands upside down); deploy B, aimed at half the way
-    # (the speed law times the range gain) -> about -0.5 m, lands upright; a reposition swing
-    # again; deploy B with the range gain learnt from the first -> within 0.1 m of -1.0 m
+def test_a_five_hop_traverse_reaches_its_target_and_reports_each_hop(tmp_path):
+    # seed 4, deterministic (measured in the seed table, README): upright, the target behind ->
+    # a reposition swing (3e-4 N m, +0.12 m, lands upside down); deploy B aimed at half the way
+    # (the speed law times the range gain) -> about -0.5 m, on the hinge side; a side swing that
+    # crept 2 cm, then one 3x harder (no progress) that tipped it upside down; deploy B with the
+    # range gain learnt from the first -> within 0.1 m of -1.0 m
     cfg = _write(tmp_path, {'mission': {'name': 'traverse', 'node_overrides': {'plant': {'truth_rate_hz': 10.0}}}})
     out = tmp_path / 'out'
-    run = subprocess.run([CLI, 'mission', '--config', str(cfg), '--target-x', '-1.0', '--max-hops', '4', '--seed', '9',
+    run = subprocess.run([CLI, 'mission', '--config', str(cfg), '--target-x', '-1.0', '--max-hops', '5', '--seed', '4',
                           '--composed', '--out', str(out)], capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-2000:]
-    assert 'target x = -1 m reached after 4 hops' in run.stdout
+    assert 'target x = -1 m reached after 5 hops' in run.stdout
     s = json.loads((out / 'summary.json').read_text())
     assert s['reached_target'] is True and s['target_x_m'] == -1.0
     assert abs(s['final_x_m'] + 1.0) <= 0.1 and s['landings_open'] == 0
     faces = [h['resting_attitude_before'] for h in s['hops']]
-    assert faces == [h['resting_attitude_truth'] for h in s['hops']] == ['UPRIGHT', 'UPSIDE_DOWN'] * 2
-    assert [h['manoeuvre'] for h in s['hops']] == ['reposition', 'deploy_B'] * 2
+    assert faces == [h['resting_attitude_truth'] for h in s['hops']] == \
+        ['UPRIGHT', 'UPSIDE_DOWN', 'HINGE_SIDE', 'HINGE_SIDE', 'UPSIDE_DOWN']
+    assert [h['manoeuvre'] for h in s['hops']] == ['reposition', 'deploy_B', 'side_swing', 'side_swing', 'deploy_B']
     assert s['hops'][0]['speed_mps'] < s['hops'][1]['speed_mps'] / 1.5, 'the reposition swing is the small one'
-    assert s['hops'][1]['useful'] > 0.4 and s['hops'][3]['useful'] > 0.4, 'each deploy B gained most of its share'
+    assert s['hops'][2]['speed_mps'] < s['hops'][3]['speed_mps'], 'the second side swing is the harder one'
+    assert s['hops'][1]['useful'] > 0.4 and s['hops'][4]['useful'] > 0.4, 'each deploy B gained most of its share'
     # the onboard dead reckoning (through the bounces) where the rover stopped: within 0.05 m
-    onboard = float(re.findall(r'onboard estimate x = ([+-][0-9.]+) m after goal 4', run.stdout)[-1])
+    onboard = float(re.findall(r'onboard estimate x = ([+-][0-9.]+) m after goal 5', run.stdout)[-1])
     assert abs(onboard - s['final_x_m']) < 0.05, (onboard, s['final_x_m'])
     with open(out / 'plots' / 'traverse.png', 'rb') as f:
         assert f.read(8) == b'\x89PNG\r\n\x1a\n'
     params = yaml.safe_load((out / 'params.yaml').read_text())
-    assert params['plant']['ros__parameters']['seed'] == 9
+    assert params['plant']['ros__parameters']['seed'] == 4
 
 
 def test_a_traverse_that_runs_out_of_hops_fails_and_says_where_it_got(tmp_path):
