@@ -337,6 +337,29 @@ def test_rover_that_slid_to_a_stop_stays_at_rest():
     assert abs(model.com(later.y)[2]) < 1e-9
 
 
+def test_corners_slipping_opposite_ways_stop_instead_of_gliding():
+    # Seen in a 3-hour mission: upright on B's two bottom corners, one slipping +x and one -x
+    # (a stick -> slip switch had set a direction against the corner's motion, so no reversal
+    # could be located), their kinetic forces cancelled and the rover glided at 1.31 um/s for
+    # 600 s. A slip moving against its direction for REVERSED_SLIP_S sticks.
+    from deprover_sim.hop.dynamics import REVERSED_SLIP_S
+    g = 1e-4 * G0
+    model, y = _resting_rover(g)
+    v0 = 1.31e-6
+    y[[6, 9]] = v0
+    dyn = ContactDynamics(model, lambda t, th, thd: 0.0)
+    dyn.set_modes_from_heights(y)
+    bottom = [i for i, m in enumerate(dyn.modes.mode) if m == ContactMode.STICK]
+    assert len(bottom) == 2
+    for i, d in zip(bottom, (1.0, -1.0)):
+        dyn.modes.mode[i], dyn.modes.slip_dir[i] = ContactMode.SLIP, d
+    res = dyn.integrate(0.0, y, 5.0)
+    assert abs(model.com(res.y)[2]) < 1e-9, f'still moving at {model.com(res.y)[2]:.3g} m/s'
+    assert all(dyn.modes.mode[i] == ContactMode.STICK for i in bottom), f'modes {list(dyn.modes.mode)}'
+    # it stopped within about REVERSED_SLIP_S of sliding: 13 nm, not 5 s x 1.31 um/s
+    assert abs(model.com(res.y)[0] - model.com(y)[0]) < 10 * REVERSED_SLIP_S * v0
+
+
 def test_slip_force_is_kinetic_friction_times_normal_force():
     contact = GroundContact()
     z, vx, vz = -2e-6, 3e-3, -1e-3

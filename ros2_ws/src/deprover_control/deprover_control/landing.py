@@ -47,9 +47,17 @@ def corners_about_com(rover: RoverDescription, phi_b: float, theta: float) -> li
     return out
 
 
+@functools.lru_cache(maxsize=64)
+def _corners_in_b(rover: RoverDescription, theta: float) -> tuple[tuple[float, float], ...]:
+    """The corner offsets from the centre of mass with B level: at pitch phi_b the whole set
+    turns rigidly by phi_b (A's pitch is phi_b - theta) [m]."""
+    return tuple(corners_about_com(rover, 0.0, theta))
+
+
 def reach_m(rover: RoverDescription, phi_b: float, theta: float = 0.0) -> float:
     """Depth of the lowest corner below the centre of mass [m]."""
-    return -min(z for _, z in corners_about_com(rover, phi_b, theta))
+    c, s = math.cos(phi_b), math.sin(phi_b)
+    return -min(s * x + c * z for x, z in _corners_in_b(rover, theta))
 
 
 @functools.lru_cache(maxsize=16)

@@ -37,7 +37,7 @@ from deprover_sim.hop.geometry import RoverGeometry, uniform_rover
 from deprover_sim.hop.motor import DCMotor
 from deprover_sim.hop.dynamics import ContactDynamics
 from deprover_sim.hop.multibody import N_CORNERS, TwoBodyModel
-from deprover_sim.hop.simulation import (REST_SPEED_MPS, REST_SPIN_RADPS, SETTLED_RADPS, initial_state, rigid_flight,
+from deprover_sim.hop.simulation import (REST_SPEED_MPS, REST_SPIN_RADPS, SETTLED_RADPS, initial_state, rigid_touchdown_dt,
                                          rigid_state)
 from deprover_sim.thermal.model import ThermalParams, absorbed_heat_w, exposure_from_hinge, step_temperature
 
@@ -220,13 +220,14 @@ class PlantCore:
             y, t = self.y, t0
             if no_torque and self._rigid_in_flight():
                 self.path_counts['ballistic'] += 1
-                t_td, y_td = rigid_flight(self.model, t0, y)
+                dt_td = rigid_touchdown_dt(self.model, y, horizon_s=t1 - t0)
+                t_td = t0 + dt_td
                 if t_td >= t1:
                     y, t = rigid_state(self.model, y, t1 - t0), t1
                     self._thermal_rigid(t0, self.y, t1)
                 else:
                     self._thermal_rigid(t0, self.y, t_td)
-                    y, t = y_td, t_td
+                    y, t = rigid_state(self.model, y, dt_td), t_td
                     self._thermal_mark(t, y)
                     self._imu_mark(t, y)
             else:

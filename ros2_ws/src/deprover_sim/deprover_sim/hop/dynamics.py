@@ -24,6 +24,7 @@ from deprover_sim.hop.motor import TorqueLaw
 from deprover_sim.hop.multibody import N_CORNERS, ContactModes, TwoBodyModel
 
 Formulation = Literal['dae', 'reduced']
+REVERSED_SLIP_S = 0.01     # a slip moving against its direction this long sticks [s]
 ExtraGuards = Callable[[float, np.ndarray, float, float], np.ndarray]
 """(t, y, deepest penetration [m], lowest corner height [m]) -> guard values."""
 
@@ -49,6 +50,7 @@ class ContactDynamics:
         self.tol = Tolerances(rtol=rtol, atol=np.array([scale_pos] * ndof + [scale_vel] * ndof + [scale_pos] * 8),
                               h_max_s=0.05)
         self.s_slice = slice(8, 16) if formulation == 'reduced' else slice(12, 20)
+        self.reversed_since: list[float | None] = [None] * N_CORNERS   # see stick_reversed_slips
 
     def use_law(self, law: TorqueLaw) -> None:
         """Drive the hinge with this torque law from now on (the hop study switches push -> flight)."""
@@ -138,6 +140,29 @@ class ContactDynamics:
         if outside.any():
             self.switch_modes(y, outside)
 
+    def stick_reversed_slips(self, t: float, y: np.ndarray) -> None:
+        """Every SLIP corner that has moved against its slip direction for REVERSED_SLIP_S
+        sticks now, F_x continuous (changes y in place). Its guard was negative from the
+        stick -> slip switch on (the spring loaded one way while the corner moved the other),
+        so no reversal is located; in every reference hop such a state ends by itself within
+        0.3 ms, but left alone for longer the kinetic friction pushes the corner along its
+        motion, and two such corners slipping opposite ways glided on for ever."""
+        if ContactMode.SLIP not in self.modes.mode:
+            self.reversed_since = [None] * N_CORNERS
+            return
+        g, _, _ = self.corner_guards(y)
+        due = np.zeros(N_CORNERS, dtype=bool)
+        for i in range(N_CORNERS):
+            if self.modes.mode[i] != ContactMode.SLIP or g[i] >= 0.0:
+                self.reversed_since[i] = None
+            elif self.reversed_since[i] is None:
+                self.reversed_since[i] = t
+            elif t - self.reversed_since[i] >= REVERSED_SLIP_S:
+                due[i] = True
+                self.reversed_since[i] = None
+        if due.any():
+            self.switch_modes(y, due)
+
     # ---------------------------------------------------------------- integration
     def integrate(self, t0: float, y0: np.ndarray, t_end: float, h0: float = 1e-4,
                   extra_guards: ExtraGuards | None = None,
@@ -160,6 +185,7 @@ class ContactDynamics:
 
         def step(t: float, y: np.ndarray) -> str | None:
             self.touch_and_leave(y)
+            self.stick_reversed_slips(t, y)
             return on_step(t, y) if on_step is not None else None
 
         y0 = np.array(y0, dtype=float)

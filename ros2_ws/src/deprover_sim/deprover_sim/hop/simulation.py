@@ -372,6 +372,13 @@ def rigid_flight(model: TwoBodyModel, t0: float, y: np.ndarray) -> tuple[float, 
     Centre of mass: X(t) = X0 + V0 t + g t^2 / 2; spin Omega = L_com / I_com (conserved).
     Returns the touchdown time and the DAE state there.
     """
+    dt = rigid_touchdown_dt(model, y)
+    return t0 + dt, rigid_state(model, y, dt)
+
+
+def rigid_touchdown_dt(model: TwoBodyModel, y: np.ndarray, horizon_s: float = math.inf) -> float:
+    """Time from state y to the first touchdown of the rigid rover (a corner at z = 0) [s];
+    inf when none comes within horizon_s (a plant tick asks only about its own interval)."""
     xc, zc, vxc, vzc, ra, rb, omega = _rigid_motion(model, y)
     g = model.g
     # corner offsets from the COM at t0, per body
@@ -382,27 +389,37 @@ def rigid_flight(model: TwoBodyModel, t0: float, y: np.ndarray) -> tuple[float, 
         offsets.append((r0[0] + math.cos(phi) * c[0] - math.sin(phi) * c[1],
                         r0[1] + math.sin(phi) * c[0] + math.cos(phi) * c[1]))
     off = np.array(offsets)
+    ox, oz = off[:, 0].tolist(), off[:, 1].tolist()
 
     def zmin(dt: float) -> float:
         ca, sa = math.cos(omega * dt), math.sin(omega * dt)
-        z = zc + vzc * dt - 0.5 * g * dt * dt + sa * off[:, 0] + ca * off[:, 1]
-        return float(z.min())
+        zc_t = zc + vzc * dt - 0.5 * g * dt * dt
+        return min(zc_t + sa * a + ca * b for a, b in zip(ox, oz))
 
     # bracket: sample so the body turns <= 0.05 rad per sample and the fall to 1 m below the
     # ground takes >= 200 samples; the first sample below the ground brackets the touchdown
     t_fall = (vzc + math.sqrt(vzc * vzc + 2 * g * max(zc, 0.0) + 2 * g * 1.0)) / g
     dt_max = min(0.05 / max(abs(omega), 1e-12), t_fall / 200.0)
-    n = int(math.ceil(t_fall / dt_max)) + 1
-    ts = np.linspace(0.0, t_fall, n)
+    t_end = min(t_fall, horizon_s)
+    n = int(math.ceil(t_end / dt_max)) + 1
+    ts = np.linspace(0.0, t_end, n)
     ca, sa = np.cos(omega * ts), np.sin(omega * ts)
     z = (zc + vzc * ts - 0.5 * g * ts * ts)[:, None] + sa[:, None] * off[None, :, 0] + ca[:, None] * off[None, :, 1]
     below = np.flatnonzero(z.min(axis=1) < 0.0)
+    if not below.size and t_end < t_fall:
+        return math.inf
     k = int(below[0]) if below.size else n - 1
     lo = float(ts[max(k - 1, 0)])
     hi = float(ts[k])
-    from scipy.optimize import brentq      # here: scipy costs a node process 0.4 s to import
-    dt = brentq(zmin, lo, hi, xtol=1e-12) if zmin(lo) > 0 else lo
-    return t0 + dt, rigid_state(model, y, dt)
+    if zmin(lo) <= 0:
+        return lo
+    # bisection to 1e-12 s (zmin(lo) > 0 >= zmin(hi))
+    while hi - lo > 1e-12:
+        mid = 0.5 * (lo + hi)
+        if not lo < mid < hi:          # the floats between them are used up
+            break
+        lo, hi = (mid, hi) if zmin(mid) > 0.0 else (lo, mid)
+    return hi
 
 
 def hinge_inertia_in_flight(geometry: RoverGeometry, theta_rad: float = math.pi,
