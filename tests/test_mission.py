@@ -192,7 +192,7 @@ def test_ctrl_c_stops_every_process_and_closes_the_bag(tmp_path):
     (None, 'does not exist'),
     ('mission: [1, 2\n', 'is not valid YAML at line'),
     ({'mission': {'hops': 1, 'warp_drive': True}}, 'unknown key "warp_drive"'),
-    ({'mission': {'hops': 0}}, '"hops" = 0 is outside the allowed range [1, 1000]'),
+    ({'mission': {'hops': -1}}, '"hops" = -1 is outside the allowed range [0, 1000]'),
     ({'mission': {'hop_torque_nm': 'lots'}}, '"hop_torque_nm" = \'lots\' must be of type float'),
     ({'flight': {}}, 'expected one top-level key "mission"'),
 ])

@@ -131,7 +131,7 @@ COMMANDS = [
     (S.OPEN, MotorMode.POSITION, math.pi, CFG.lid_torque_nm, CFG.lid_rate_radps),
     (S.FLIGHT_CLOSED, MotorMode.OFF, 0.0, CFG.lid_torque_nm, CFG.lid_rate_radps),   # lid settled: coasting
     (S.CLOSE_BEFORE_LANDING, MotorMode.POSITION, 0.0, CFG.lid_torque_nm, CFG.lid_rate_radps),
-    (S.SAFE, MotorMode.POSITION, 0.0, CFG.lid_torque_nm, CFG.lid_rate_radps),
+    (S.SAFE, MotorMode.OFF, 0.0, CFG.lid_torque_nm, CFG.lid_rate_radps),    # at rest, lid on its stop
 ]
 
 
@@ -470,7 +470,18 @@ def test_each_fault_enters_safe_with_a_warning_hi_transition_event(cause, reason
     ev = the_transition(out.events)
     assert ev.severity == Severity.WARNING_HI
     assert (ev.value('from_state'), ev.value('to_state')) == (float(S.CLOSED), float(S.SAFE))
-    assert out.command.mode == MotorMode.POSITION and out.command.target == 0.0
+    # at rest with the lid on its stop the stop holds it (motor off), as in CLOSED
+    assert out.command.mode == MotorMode.OFF and out.command.target == 0.0
+
+
+def test_safe_drives_an_open_lid_closed_and_holds_it_off_only_at_rest():
+    r = Rover().into(S.SAFE)
+    out = r.ground(hinge_rad=1.0)
+    assert (out.state, out.command.mode, out.command.target) == (S.SAFE, MotorMode.POSITION, 0.0)
+    out = r.flight(FACING_SPACE)
+    assert (out.command.mode, out.command.target) == (MotorMode.POSITION, 0.0)
+    out = r.ground(hinge_rad=0.0, hinge_rate_radps=0.0)
+    assert (out.state, out.command.mode) == (S.SAFE, MotorMode.OFF)
 
 
 NOT_YET = [

@@ -286,10 +286,11 @@ def test_a_new_command_sequence_releases_the_stall_latch_and_restarts_the_timer(
     rig.seq = 2
     out = rig.step()
     assert out.enable and out.duty > 0
-    while rig.t + TICK_NS < t_trip + STALL_NS:       # a full stall_time_s again before it trips
+    t_new = rig.t                                    # the first sample under sequence 2
+    while rig.t + TICK_NS < t_new + STALL_NS:        # a full stall_time_s from it before it trips
         assert rig.step().enable
     assert codes(rig.step()) == [EventCode.STALL]
-    assert rig.t == t_trip + STALL_NS
+    assert rig.t == t_new + STALL_NS
 
 
 def test_a_new_command_sequence_before_the_trip_restarts_the_stall_timer():
@@ -313,9 +314,22 @@ def test_a_moving_hinge_resets_the_stall_timer():
     for _ in range(STALL_NS // TICK_NS - 1):         # one step short of the trip
         rig.step()
     assert rig.step(thd=CFG.stall_rate_radps).enable  # |theta dot| not < stall_rate: not still
-    for _ in range(STALL_NS // TICK_NS - 1):
+    for _ in range(STALL_NS // TICK_NS):             # stalled again from the next sample: 2 s from it
         assert rig.step().enable
     assert codes(rig.step()) == [EventCode.STALL]
+
+
+def test_a_long_tick_before_a_new_command_is_not_stall_time():
+    # multi-rate: 5 s at rest (motor off), then a position command whose first answer is at its
+    # limit with the hinge still: the 5 s interval before it held another command, not a stall
+    core = MotorDriverCore(CFG)
+    assert core.command(Command(stamp_ns=0, mode=MotorMode.OFF, target=0.0, max_torque_nm=5e-3,
+                                max_rate_radps=1.0, sequence=1)) is None
+    core.step(0, 0.0, 0.0)
+    t = 5 * NS_PER_S
+    assert core.command(pos(1.0, seq=2, stamp=t)) is None
+    out = core.step(t, 0.0, 0.0)
+    assert out.enable and out.events == [], 'stalled at the first sample of a new command'
 
 
 # 0.99 and 0.5 of stall_error: clearly below it (1.0 - 0.05 itself rounds to an error 4e-17 above)

@@ -7,9 +7,17 @@
                           landed and settled: CLOSED (hop result)
     any state --stale input / sensor out of range / over- or under-temperature / SAFE cmd--> SAFE
     SAFE --RESET (inputs fresh, temperature in limits)--> CLOSED
+    CLOSED --upright at rest, hotter than rest_open_above--> REST_OPEN --cool, or a goal due--> CLOSED
+
+Beyond the paper, two ways to shed heat on the surface (`docs/thermal_mission.md`): rest cooling
+(REST_OPEN: upright, the lid swung open slowly, at a torque B's weight holds down, until it lies
+on the ground beside B with the radiator to space; swung back the same way) and thermal hops
+(resting on another face, a hop of its own when the temperature trend reaches temp_max within
+thermal_hop_margin_s: the flight sheds heat, and the landing may leave it upright).
 
 Outputs per tick: a deployment command (CLOSED, FLIGHT_CLOSED, CLOSE_BEFORE_LANDING, SAFE:
-position 0; OPEN: position pi; HOP: torque), the state, and events for every transition.
+position 0, CLOSED and SAFE off at rest with the lid on its stop; OPEN: position pi; HOP: torque; REST_OPEN: position pi or 0 at the slow limits, off
+once over the top), the state, and events for every transition.
 Lift-off and touchdown are the edges of the estimated phase between ticks. Times are integer
 nanoseconds at the interface.
 """
@@ -26,12 +34,16 @@ from deprover_control.resting import MANOEUVRE_BY_FACE
 from deprover_control.traverse import CHANGES_FACE, MANOEUVRES, RangeCalibration, TraverseConfig, plan_hop
 from deprover_control.rover import RoverDescription
 from deprover_control.thermal_law import LawConfig, decide, switch_distance
+from deprover_control.thermal_trend import TemperatureTrend
 from deprover_control.units import NS_PER_S, celsius, seconds_to_ns
 
 HOPPING = (S.HOP, S.OPEN, S.FLIGHT_CLOSED, S.CLOSE_BEFORE_LANDING)
 NEAR_END_OF_TRAVEL_RAD = 0.05      # HOP gives up when the hinge is this close to fully open
 STEADY_RATE_RADPS = 0.05           # settled on the ground: |attitude rate| below this
 MAX_HOP_GOALS = 1000               # queued Hop goals at most (the action's result queue holds this many)
+REST_ABOVE_GROUND_RAD = math.radians(2.0)   # rest cooling: the swing stops this short of the ground, then motor off
+REST_REACHED_RAD = math.radians(0.5)        # ... within this of that target: reached
+REST_CLOSED_RAD = 0.01             # rest cooling: swung back within this of the stop (and still): closed
 
 
 @dataclass(frozen=True)
@@ -84,6 +96,25 @@ class ControllerConfig:
     lid_settled_rad: float = spec(1.0, 'lid within this of its target (and slower than still_rate) is settled',
                                   edge=DEG, lo=0.0, hi=45.0, lo_open=True)
     still_rate_radps: float = spec(2e-3, 'attitude and hinge rates below this: still', 'rad/s', lo=0.0, lo_open=True)
+    rest_cooling: bool = spec(True, 'beyond the paper: upright at rest and hotter than rest_open_above, swing the '
+                                    'lid slowly open onto the ground (radiator to space), back when cool')
+    rest_open_above_k: float = spec(45.0, 'rest cooling: open above this temperature', edge=DEGC,
+                                    lo=-273.15, lo_open=True)
+    rest_close_below_k: float = spec(15.0, 'rest cooling: close below this temperature', edge=DEGC,
+                                     lo=-273.15, lo_open=True)
+    rest_lid_torque_nm: float = spec(3e-5, 'torque limit of the slow lid swing at rest (B stays on the ground: '
+                                           'docs/thermal_mission.md)', 'N m', lo=0.0, lo_open=True)
+    rest_lid_rate_radps: float = spec(0.05, 'rate limit of the slow lid swing at rest', 'rad/s', lo=0.0, lo_open=True)
+    rest_lid_period_s: float = spec(0.02, 'control period during the slow lid swing at rest (the driver\'s rate '
+                                          'loop rings above about 0.05 s with the lid\'s inertia)', 's', lo=1e-3, hi=1.0)
+    thermal_hops: bool = spec(True, 'hop when resting closed (rest cooling not possible) and the temperature '
+                                    'trend reaches temp_max within thermal_hop_margin_s')
+    thermal_hop_margin_s: float = spec(1200.0, 'thermal hop: predicted time to temp_max below this', 's',
+                                       lo=0.0, lo_open=True)
+    thermal_hop_torque_nm: float = spec(1e-3, 'hinge torque of a thermal hop (the manoeuvre follows from the face)',
+                                        'N m', lo=0.0, lo_open=True)
+    thermal_trend_s: float = spec(600.0, 'window of the temperature trend at rest (a thermal hop needs half of it)',
+                                  's', lo=1.0, hi=86400.0)
     open_rad: float = math.pi                  # fully open: the radiator sees the whole hemisphere
     rover: RoverDescription = field(default_factory=RoverDescription)
     traverse: TraverseConfig = field(default_factory=TraverseConfig)
@@ -99,6 +130,12 @@ class ControllerConfig:
             raise ConfigError('sensor_temp_min_c must be below sensor_temp_max_c')
         if self.cold_guard_margin_k > self.cold_release_margin_k:
             raise ConfigError('cold_guard_margin_c must not exceed cold_release_margin_c')
+        if not self.temp_min_k < self.rest_close_below_k < self.rest_open_above_k < self.temp_max_k:
+            raise ConfigError('rest cooling temperatures must satisfy temp_min < rest_close_below < '
+                              'rest_open_above < temp_max')
+        if self.thermal_hop_torque_nm > self.max_hop_torque_nm:
+            raise ConfigError(f'thermal_hop_torque_nm = {self.thermal_hop_torque_nm:g} N m exceeds '
+                              f'max_hop_torque_nm = {self.max_hop_torque_nm:g} N m')
 
     @property
     def law(self) -> LawConfig:
@@ -243,6 +280,13 @@ class ThermalControllerCore:
         self.range_gains = RangeCalibration(cfg.traverse)   # deployments' range over their law's, learnt
         self._traverse_start: tuple[float, float] | None = None   # (x where the traverse began, its target)
         self._flying_plan: tuple[str, float, float] | None = None   # (manoeuvre, law dx, x at its start)
+        self.trend = TemperatureTrend(cfg.thermal_trend_s)    # resting closed: the thermal-hop trigger
+        self.thermal_hops_started = 0
+        self._thermal_key: object | None = None  # key of the thermal hop being flown
+        self.rest_lid_open = False               # REST_OPEN: swinging open (True) or back (False)
+        self.rest_released = False               # REST_OPEN: over the top, motor off, the lid on the ground
+        self._thermal_why = ''
+        self.rest_airborne_ns: int | None = None  # REST_OPEN: off the ground since
 
     @property
     def phase(self) -> Phase:
@@ -280,15 +324,21 @@ class ThermalControllerCore:
         c = self.cfg
         if self.state == S.HOP:
             return DeployCmd(MotorMode.TORQUE, self.hop_torque, max(self.hop_torque, 1e-9), 100.0)
+        if self.state == S.REST_OPEN:
+            target = self.rest_open_target_rad() if self.rest_lid_open else 0.0
+            if self.rest_released:
+                return DeployCmd(MotorMode.OFF, target, c.rest_lid_torque_nm, c.rest_lid_rate_radps)
+            return DeployCmd(MotorMode.POSITION, target, c.rest_lid_torque_nm, c.rest_lid_rate_radps)
         if self._resting_closed() or self._coasting():
             return DeployCmd(MotorMode.OFF, self._lid_target(), c.lid_torque_nm, c.lid_rate_radps)
         target = c.open_rad if self.state == S.OPEN else 0.0
         return DeployCmd(MotorMode.POSITION, target, c.lid_torque_nm, c.lid_rate_radps)
 
     def _resting_closed(self) -> bool:
-        """CLOSED on the ground with the lid on its stop and still: the stop holds it, motor off."""
+        """CLOSED (or SAFE) on the ground with the lid on its stop and still: the stop holds it,
+        motor off."""
         c = self.cfg
-        return (self.state == S.CLOSED and self.phase == Phase.ON_GROUND
+        return (self.state in (S.CLOSED, S.SAFE) and self.phase == Phase.ON_GROUND
                 and abs(self.last_hinge) <= c.lid_settled_rad and abs(self.last_hinge_rate) < c.still_rate_radps
                 and abs(self.last_rate) < c.still_rate_radps)
 
@@ -419,17 +469,20 @@ class ThermalControllerCore:
                             success=1.0, flight_time_s=0.0, liftoff_speed_mps=0.0)
                 return
             torque, plan_why, manoeuvre = plan.torque_nm, f'; traverse: {plan.reason}', plan.manoeuvre
+        thermal = head.key is not None and head.key == self._thermal_key
+        if thermal:
+            plan_why = f'; {self._thermal_why}'
         self.hop_torque = torque
         self.hop_start_ns = self.now_ns
         self.liftoff_ns = self.touchdown_ns = None
         self.liftoff_v = (math.nan, math.nan)
         self._event(Severity.ACTIVITY_HI, EventCode.HOP_STARTED,
-                    f'hop started: {torque:.4g} N m, resting {face.name} '
+                    f'{"thermal " if thermal else ""}hop started: {torque:.4g} N m, resting {face.name} '
                     f'({self.resting_confidence:.2f}): {manoeuvre}{plan_why}',
                     queue_position=0, torque_nm=torque, resting_attitude=int(face),
                     resting_confidence=self.resting_confidence, estimated_x_m=self.position_x,
-                    manoeuvre_code=MANOEUVRES.index(manoeuvre))
-        self._go(S.HOP, f'hop goal accepted: {torque:.4g} N m')
+                    manoeuvre_code=MANOEUVRES.index(manoeuvre), thermal=float(thermal))
+        self._go(S.HOP, self._thermal_why if thermal else f'hop goal accepted: {torque:.4g} N m')
 
     def _stuck(self, face: RestingAttitude, target_x_m: float) -> bool:
         """The last traverse hop was a swing from this face that left the rover on it without
@@ -591,9 +644,85 @@ class ThermalControllerCore:
                 self._flight_law(x, 'law')
         if self.state == S.CLOSE_BEFORE_LANDING:
             self._settle(x)
+        self._rest_thermal()
         self._start_due_goal()          # a goal due at this tick starts now, even just after landing
         self.period_ns = self._period_ns()
         return self._output()
+
+    # ------------------------------------------------------------------ heat on the surface
+    def _head_due(self) -> bool:
+        """The queue's head would start now if the rover were ready."""
+        if not self.queue:
+            return False
+        head = self.queue[0]
+        return head.start != HopStart.AT_TIME or self.now_ns >= head.start_ns
+
+    def _rest_thermal(self) -> None:
+        """Rest cooling (upright) or a thermal hop (any other face) when resting closed and hot;
+        REST_OPEN's swing open, release onto the ground and swing back."""
+        c = self.cfg
+        if self.state == S.REST_OPEN:
+            self._rest_open_step()
+            return
+        if c.passive or self.state != S.CLOSED or not self._resting_closed():
+            self.trend.reset()
+            return
+        if self.temp_k is None or self.temp_ns is None:
+            return
+        self.trend.add(self.temp_ns, self.temp_k)
+        if self._head_due():
+            return                                   # a goal comes first
+        upright = self.resting == RestingAttitude.UPRIGHT
+        if c.rest_cooling and upright:
+            if self.temp_k > c.rest_open_above_k:
+                self.rest_lid_open, self.rest_released = True, False
+                self.trend.reset()
+                self._go(S.REST_OPEN, f'rest cooling: upright at {celsius(self.temp_k):.1f} degC > '
+                                      f'{celsius(c.rest_open_above_k):.1f} degC: lid swinging open slowly')
+            return
+        if not c.thermal_hops:
+            return
+        ttl = self.trend.time_to_s(c.temp_max_k)
+        if ttl < c.thermal_hop_margin_s:
+            face = self.resting.name if self.resting is not None else 'UNKNOWN'
+            self._thermal_key = ('thermal', self.thermal_hops_started)
+            self.thermal_hops_started += 1
+            self.queue.insert(0, HopGoal(self._thermal_key, c.thermal_hop_torque_nm, HopStart.NOW))
+            self.trend.reset()
+            self._thermal_why = (f'thermal hop: {celsius(self.temp_k):.1f} degC, {celsius(c.temp_max_k):.0f} degC '
+                                 f'predicted in {ttl:.0f} s (< {c.thermal_hop_margin_s:g} s), resting {face}')
+            self._start_due_goal()
+
+    def rest_open_target_rad(self) -> float:
+        """Where the slow swing open stops: just short of the lid reaching the ground [rad]."""
+        return self.cfg.rover.lid_on_ground_rad - REST_ABOVE_GROUND_RAD
+
+    def _rest_open_step(self) -> None:
+        c = self.cfg
+        if self.phase != Phase.ON_GROUND:
+            # a lid settling onto the ground may bounce the rover a little; thrown off for longer
+            # than settle_s it is not resting any more
+            if self.rest_airborne_ns is None:
+                self.rest_airborne_ns = self.now_ns
+            if self.now_ns - self.rest_airborne_ns > seconds_to_ns(c.settle_s):
+                self._go(S.SAFE, 'rest cooling: the rover left the ground', Severity.WARNING_HI)
+            return
+        self.rest_airborne_ns = None
+        why_close = None
+        if self.temp_k is not None and self.temp_k < c.rest_close_below_k:
+            why_close = f'cooled to {celsius(self.temp_k):.1f} degC < {celsius(c.rest_close_below_k):.1f} degC'
+        elif self._head_due():
+            why_close = 'a hop goal is due'
+        if self.rest_lid_open and why_close:
+            self.rest_lid_open, self.rest_released = False, False
+            self.reason = f'rest cooling: {why_close}: lid swinging back slowly'
+        if (self.rest_lid_open and not self.rest_released
+                and self.last_hinge >= self.rest_open_target_rad() - REST_REACHED_RAD):
+            self.rest_released = True
+            self.reason = 'rest cooling: lid just above the ground, motor off: it comes to rest there'
+        if (not self.rest_lid_open and abs(self.last_hinge) <= REST_CLOSED_RAD
+                and abs(self.last_hinge_rate) < c.still_rate_radps):
+            self._go(S.CLOSED, 'rest cooling over: lid closed')
 
     # ------------------------------------------------------------------ the control period
     def _lid_target(self) -> float:
@@ -623,7 +752,13 @@ class ThermalControllerCore:
         at rest, shortened to tick at the next scheduled goal [ns]."""
         c = self.cfg
         fast = seconds_to_ns(c.fast_period_s)
-        if not c.multirate or self.state in (S.HOP, S.SAFE) or not self._lid_settled():
+        if c.multirate and self.state == S.REST_OPEN:
+            if not self.rest_released:
+                return max(fast, seconds_to_ns(c.rest_lid_period_s))     # the slow swing
+            if abs(self.last_hinge_rate) >= c.still_rate_radps or abs(self.last_rate) >= c.still_rate_radps:
+                return fast                                              # the lid dropping onto the ground
+            return self._rest_period_ns()
+        if not c.multirate or self.state in (S.HOP, S.REST_OPEN) or not self._lid_settled():
             return fast
         if self.state == S.CLOSE_BEFORE_LANDING:
             # closed: the landing itself at the fast rate; the bounce flights after it are
@@ -644,10 +779,15 @@ class ThermalControllerCore:
                 turn = switch_distance(self.law, self.state == S.OPEN, self._attitude, math.copysign(1.0, self.last_rate))
                 period = min(period, float(turn) / abs(self.last_rate))
             return max(fast, seconds_to_ns(period))
-        # CLOSED (on the ground)
+        # CLOSED or SAFE (on the ground: at rest, SAFE ticks as slowly as CLOSED)
         if self.phase != Phase.ON_GROUND or abs(self.last_rate) >= c.still_rate_radps:
             return fast
-        period = seconds_to_ns(c.rest_period_s)
+        return self._rest_period_ns()
+
+    def _rest_period_ns(self) -> int:
+        """The rest period, shortened to tick at the next scheduled goal [ns]."""
+        fast = seconds_to_ns(self.cfg.fast_period_s)
+        period = seconds_to_ns(self.cfg.rest_period_s)
         if self.queue:
             head = self.queue[0]
             period = min(period, head.start_ns - self.now_ns) if head.start == HopStart.AT_TIME else fast

@@ -26,6 +26,7 @@ class ControllerStateId(IntEnum):
     CLOSE_BEFORE_LANDING = 3
     SAFE = 4
     FLIGHT_CLOSED = 5
+    REST_OPEN = 6
 
 
 class Severity(IntEnum):

@@ -142,6 +142,7 @@ class MotorDriverCore:
         self.stale = False
         self.stalled_seq: int | None = None
         self.stall_ns = 0                  # time at the torque limit with the hinge still [ns]
+        self.stall_armed = False           # the stall condition held at the last sample (under this command)
         self.last_ns: int | None = None
         self.rejected = 0
 
@@ -153,6 +154,7 @@ class MotorDriverCore:
             return why
         if self.cmd is None or cmd.sequence != self.cmd.sequence or cmd.mode != self.cmd.mode:
             self.stall_ns = 0
+            self.stall_armed = False
         self.cmd = cmd
         return None
 
@@ -188,7 +190,7 @@ class MotorDriverCore:
             return DriverOutput(0.0, False, 0.0, events)
         self.stalled_seq = None
         if cmd.mode == MotorMode.OFF:
-            self.stall_ns = 0
+            self.stall_ns, self.stall_armed = 0, False
             return DriverOutput(0.0, False, 0.0, events)
         if cmd.mode == MotorMode.TORQUE:
             tau = max(-cmd.max_torque_nm, min(cmd.max_torque_nm, cmd.target))
@@ -198,7 +200,11 @@ class MotorDriverCore:
             tau = max(-cmd.max_torque_nm, min(cmd.max_torque_nm, self.cfg.k_rate_nms_per_rad * (rate_star - theta_dot_radps)))
             at_limit = abs(tau) >= TORQUE_AT_LIMIT * cmd.max_torque_nm
             if at_limit and abs(theta_dot_radps) < self.cfg.stall_rate_radps and abs(err) > self.cfg.stall_error_rad:
-                self.stall_ns += dt_ns
+                # the interval since the last sample counts once the stall held at its start
+                # (under this command): a long rest tick before a new command is not stall time
+                if self.stall_armed:
+                    self.stall_ns += dt_ns
+                self.stall_armed = True
                 if self.stall_ns >= seconds_to_ns(self.cfg.stall_time_s):
                     self.stalled_seq = cmd.sequence
                     self.stall_ns = 0
@@ -210,7 +216,7 @@ class MotorDriverCore:
                         stall_time_s=self.cfg.stall_time_s))
                     return DriverOutput(0.0, False, 0.0, events)
             else:
-                self.stall_ns = 0
+                self.stall_ns, self.stall_armed = 0, False
         return DriverOutput(self.cfg.motor.duty_for(tau, theta_dot_radps), True, tau, events)
 
 

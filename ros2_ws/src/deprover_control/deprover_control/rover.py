@@ -107,6 +107,17 @@ class RoverDescription:
         return math.atan2(sz, sx)
 
     @property
+    def lid_on_ground_rad(self) -> float:
+        """Hinge angle at which the opened lid of the upright rover reaches the ground beside B
+        [rad]: past pi its outer corner (r, -h_A from the hinge at height h_B) comes down to
+        z = 0 when h_B = r sin(a) + h_A cos(a), theta = pi + a; 3 pi / 2 if it hangs clear."""
+        r, h_a, h_b = self.width_m, self.height_a_m, self.height_b_m
+        reach = math.hypot(r, h_a)
+        if h_b >= reach:
+            return 1.5 * math.pi
+        return math.pi + math.asin(h_b / reach) - math.atan2(h_a, r)
+
+    @property
     def initial_attitude_rad(self) -> float:
         """theta_R at the start: 0 (radiator up) for deploy A, pi for deploy B [rad]."""
         return 0.0 if self.deploy == 'A' else math.pi

@@ -5,6 +5,7 @@ uint8 OPEN=2                    # in flight, radiator faces space: lid open
 uint8 CLOSE_BEFORE_LANDING=3    # in flight, landing predicted within the margin: lid closing
 uint8 SAFE=4                    # fault or limit: lid closed and held until commanded out
 uint8 FLIGHT_CLOSED=5           # in flight, radiator faces the surface (eq. 1): lid closed
+uint8 REST_OPEN=6               # beyond the paper: at rest upright and hot, the lid swung slowly open onto the ground (radiator to space), or swinging back
 
 std_msgs/Header header          # stamp = sim time
 uint8 state                     # one of the constants above

@@ -27,7 +27,8 @@ uint16 CODE_COMMAND_REJECTED=13 # (none): an invalid deployment command
 uint16 CODE_LOCKSTEP_MISS=14    # stamp_s [s], missed (count)
 uint16 CODE_SIMULATION_END=15   # sim_time_s [s], missed (count)
 uint16 CODE_LOCKSTEP_TIMEOUT=16 # stamp_s [s], waited_s [s]: a tick's input never came (text: topic, publisher)
-uint16 CODE_HOP_STARTED=17      # queue_position, torque_nm [N m]
+uint16 CODE_HOP_STARTED=17      # queue_position, torque_nm [N m], resting_attitude, resting_confidence,
+                                #   estimated_x_m [m], manoeuvre_code, thermal (1: the controller's own thermal hop)
 uint16 CODE_HOP_FINISHED=18     # success (1/0), flight_time_s [s], liftoff_speed_mps [m/s]
 uint16 CODE_GOALS_ABORTED=19    # count: queued hop goals dropped (SAFE)
 

@@ -77,8 +77,32 @@ def _hop_starts(rec: Recording) -> list[int]:
     return starts
 
 
-def _hops(rec: Recording) -> list[dict]:
-    """One entry per HOP state entered: truth lift-off, first touchdown, landing state."""
+def plant_thermal(bag: Path) -> tuple[float, float]:
+    """(heat capacity C [J/K], internal heat Q_R [W]) of the run: from <out>/params.yaml beside
+    the bag (the run's record), else the plant's defaults."""
+    import yaml
+
+    from deprover_control.params import from_values
+    from deprover_sim.plant_core import PlantParams
+    values = {}
+    params = Path(bag).parent / 'params.yaml'
+    if params.is_file():
+        try:
+            doc = yaml.safe_load(params.read_text()) or {}
+            values = (doc.get('plant') or {}).get('ros__parameters') or {}
+        except yaml.YAMLError:
+            values = {}
+    names = {'heat_capacity_j_per_k', 'qr_w'}
+    try:
+        p = from_values(PlantParams, {k: v for k, v in values.items() if k in names})
+    except Exception:       # noqa: BLE001  (a damaged record: the defaults)
+        p = PlantParams()
+    return p.heat_capacity_j_per_k, p.internal_heat_w
+
+
+def _hops(rec: Recording, thermal: tuple[float, float] | None = None) -> list[dict]:
+    """One entry per HOP state entered: truth lift-off, first touchdown, landing state; with
+    thermal = (C, Q_R) also the heat the radiator shed in the flight (Q_R t - C dT) [J]."""
     truth = [m for _, m in rec.truth]
     starts = _hop_starts(rec)
     hops = []
@@ -103,7 +127,11 @@ def _hops(rec: Recording) -> list[dict]:
                         'distance_m': td.com_x_m - lift.com_x_m,
                         'landing_x_m': td.com_x_m,
                         'hinge_at_touchdown_deg': math.degrees(td.hinge_angle_rad),
-                        'landed_closed': abs(td.hinge_angle_rad) <= ControllerConfig().closed_tolerance_rad})
+                        'landed_closed': abs(td.hinge_angle_rad) <= ControllerConfig().closed_tolerance_rad,
+                        'flight_temperature_change_k': td.temperature_k - lift.temperature_k})
+            if thermal is not None:
+                c_j_per_k, q_r_w = thermal
+                hop['heat_shed_j'] = q_r_w * hop['flight_time_s'] - c_j_per_k * hop['flight_temperature_change_k']
         else:
             hop.update({'flight_time_s': None, 'distance_m': None, 'landed_closed': None})
         hops.append(hop)
@@ -127,15 +155,17 @@ def _resting_before(rec: Recording, truth: list, start_ns: int) -> dict:
             break
         last = m
     true_face = nearest_face(last.body_b.pitch_rad).name if last is not None else None
-    manoeuvre = MANOEUVRE_BY_FACE[cls]
+    manoeuvre, thermal = MANOEUVRE_BY_FACE[cls], False
     for _, e in rec.events:                   # the controller's own word on it (a traverse plans it)
         if e.code == EventCode.HOP_STARTED and e.source == 'thermal_controller' and _stamp(e) == start_ns:
-            code = dict(zip(e.value_names, e.values)).get('manoeuvre_code')
+            values = dict(zip(e.value_names, e.values))
+            code = values.get('manoeuvre_code')
             if code is not None and 0 <= int(code) < len(MANOEUVRES):
                 manoeuvre = MANOEUVRES[int(code)]
+            thermal = bool(values.get('thermal', 0.0))
     return {'resting_attitude_before': cls.name,
             'resting_confidence_before': float(getattr(est, 'resting_confidence', 0.0)),
-            'resting_attitude_truth': true_face, 'manoeuvre': manoeuvre}
+            'resting_attitude_truth': true_face, 'manoeuvre': manoeuvre, 'thermal': thermal}
 
 
 def traverse_figures(path: Path, summary: dict, target_x_m: float, tolerance_m: float) -> dict:
@@ -238,7 +268,7 @@ def analyze(path: Path) -> dict:
     temp_min_k, temp_max_k = rec.temperature_limits_k()
     above = sum(d for d, k in zip(dt, temps[1:]) if k > temp_max_k)
     below = sum(d for d, k in zip(dt, temps[1:]) if k < temp_min_k)
-    hops = _hops(rec)
+    hops = _hops(rec, plant_thermal(path))
     done = [h for h in hops if h.get('flight_time_s') is not None]
     severities = Counter(_severity_name(m.severity) for _, m in rec.events)
     return {
@@ -248,6 +278,8 @@ def analyze(path: Path) -> dict:
         'distance_travelled_m': truth[-1].com_x_m - truth[0].com_x_m,
         'hops': hops,
         'landings_open': sum(1 for h in hops if h.get('landed_closed') is False),
+        'thermal_hops': sum(1 for h in hops if h.get('thermal')),
+        'heat_shed_per_flight_j': [h['heat_shed_j'] for h in done if 'heat_shed_j' in h],
         'flight_times_s': [h['flight_time_s'] for h in done],
         'hop_speeds_mps': [h['speed_mps'] for h in hops if h.get('lifted_off')],
         'hop_angles_deg': [h['hop_angle_deg'] for h in hops if h.get('lifted_off')],
@@ -260,6 +292,20 @@ def analyze(path: Path) -> dict:
         'controller_to_motor_latency': _latency(rec),
         'message_counts': dict(sorted(rec.counts.items())),
     }
+
+
+S_ = ControllerStateId
+STATE_COLORS = {S_.CLOSED: '#dddddd', S_.HOP: '#ffd27f', S_.OPEN: '#9fd3ff', S_.CLOSE_BEFORE_LANDING: '#ffb0b0',
+                S_.SAFE: '#ff6060', S_.FLIGHT_CLOSED: '#c8c8ff', S_.REST_OPEN: '#a8e6a1'}
+
+
+def state_spans(rec: Recording, t_end_s: float) -> list[tuple[float, float, int]]:
+    """(start [s], end [s], state) of each controller state in turn."""
+    changes = []
+    for _, m in rec.states:
+        if not changes or changes[-1][1] != m.state:
+            changes.append((_stamp(m) / NS_PER_S, m.state))
+    return [(t0, nxt[0], st) for (t0, st), nxt in zip(changes, changes[1:] + [(t_end_s, None)])]
 
 
 def plot(path: Path, out_dir: Path) -> list[str]:
@@ -275,16 +321,11 @@ def plot(path: Path, out_dir: Path) -> list[str]:
     out_dir.mkdir(parents=True, exist_ok=True)
     files = []
     s = ControllerStateId
-    colors = {s.CLOSED: '#dddddd', s.HOP: '#ffd27f', s.OPEN: '#9fd3ff', s.CLOSE_BEFORE_LANDING: '#ffb0b0',
-              s.SAFE: '#ff6060', s.FLIGHT_CLOSED: '#c8c8ff'}
+    colors = STATE_COLORS
 
     def shade(ax):
-        changes = []
-        for _, m in rec.states:
-            if not changes or changes[-1][1] != m.state:
-                changes.append((_stamp(m) / NS_PER_S, m.state))
-        for (t0, st), nxt in zip(changes, changes[1:] + [(t[-1], None)]):
-            ax.axvspan(t0, nxt[0], color=colors.get(st, 'w'), alpha=0.5, lw=0)
+        for t0, t1, st in state_spans(rec, t[-1]):
+            ax.axvspan(t0, t1, color=colors.get(st, 'w'), alpha=0.5, lw=0)
         for st, c in colors.items():
             ax.plot([], [], color=c, lw=6, label=_state_name(st))
 
@@ -352,7 +393,14 @@ def format_summary(s: dict) -> str:
     lines += [f"temperature           {s['temperature_min_c']:.2f} .. {s['temperature_max_c']:.2f} degC "
               f"(above 60: {s['time_above_max_s']:.0f} s, below -30: {s['time_below_min_s']:.0f} s)",
               'time in state         ' + ', '.join(f'{k} {v:.1f} s' for k, v in s['time_in_state_s'].items() if v > 0),
+              f"thermal hops          {s.get('thermal_hops', 0)}, heat shed per flight "
+              + (', '.join(f'{q:.0f}' for q in s.get('heat_shed_per_flight_j', [])) or '-') + ' J',
               'events                ' + ', '.join(f'{k} {v}' for k, v in s['events_by_severity'].items())]
+    p = s.get('passive')
+    if p:
+        lines.append(f"passive rover         {p['temperature_min_c']:.2f} .. {p['temperature_max_c']:.2f} degC "
+                     f"(above 60: {p['time_above_max_s']:.0f} s, below -30: {p['time_below_min_s']:.0f} s), "
+                     f"same scenario")
     lat = s['controller_to_motor_latency']
     if lat['samples']:
         lines.append(f"command -> PWM        mean {lat['mean_s'] * 1e3:.2f} ms, max {lat['max_s'] * 1e3:.2f} ms "

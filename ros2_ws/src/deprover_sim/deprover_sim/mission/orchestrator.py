@@ -36,7 +36,7 @@ MISSION_KEYS = {
     'name': str, 'hops': int, 'target_distance_m': float, 'hop_torque_nm': float, 'duration_s': float,
     'realtime': bool, 'heartbeat_timeout_s': float, 'startup_timeout_s': float, 'hop_timeout_s': float,
     'node_overrides': dict, 'rover': dict, 'motor': dict, 'composed': bool, 'schedule': list,
-    'target_x_m': float, 'max_hops': int, 'seed': int,
+    'target_x_m': float, 'max_hops': int, 'seed': int, 'passive': bool, 'compare_passive': bool,
 }
 TARGET_TOLERANCE_M = 0.1       # a traverse has reached x = target_x_m within this
 TRAVERSE_S_PER_HOP = 300.0     # a traverse's default sim-time limit per allowed hop (a 5e-3 N m deploy B: 150 s of flight, then bounces)
@@ -45,7 +45,7 @@ TRAVERSE_S_PER_HOP = 300.0     # a traverse's default sim-time limit per allowed
 @dataclass
 class MissionConfig:
     name: str = 'daytime-traverse'
-    hops: int = 3
+    hops: int = 3                                  # Hop goals each when settled (0: none; the controller's own may fly)
     target_distance_m: float = 0.0                 # report whether the rover got this far from its start
     hop_torque_nm: float = 1e-3
     duration_s: float = 400.0
@@ -62,6 +62,8 @@ class MissionConfig:
     seed: int = -1                                 # the plant's noise seed (-1: its default)
     rover: dict = field(default_factory=dict)      # RoverDescription parameters, for every node that declares them
     motor: dict = field(default_factory=dict)      # MotorModel parameters, likewise
+    passive: bool = False                          # the passive rover: radiator always exposed, no law
+    compare_passive: bool = False                  # then run the scenario again with the passive rover
 
     def shared(self) -> dict[str, dict]:
         return {'rover': self.rover, 'motor': self.motor}
@@ -104,7 +106,7 @@ def load_mission(path: Path | None) -> MissionConfig:
 
 
 def _validate(cfg: MissionConfig, path) -> None:
-    checks = [('hops', 1 <= cfg.hops <= MAX_HOP_GOALS, f'[1, {MAX_HOP_GOALS}]'),
+    checks = [('hops', 0 <= cfg.hops <= MAX_HOP_GOALS, f'[0, {MAX_HOP_GOALS}] (0: none commanded)'),
               ('hop_torque_nm', 0 < cfg.hop_torque_nm <= 0.1, '(0, 0.1] N m'),
               ('duration_s', 0 < cfg.duration_s <= 1e6, '(0, 1e6] s'),
               ('target_distance_m', 0 <= cfg.target_distance_m < 1e6, '[0, 1e6) m (0: no target)'),
@@ -239,6 +241,8 @@ class Mission:
             if name == 'thermal_controller':
                 for key, value in thresholds.items():
                     over.setdefault(key, value)
+            if self.cfg.passive and name in ('plant', 'thermal_controller'):
+                over['passive'] = True          # one switch: no lid in the plant, no law onboard
             if name == 'bag_recorder':
                 over['bag_path'] = str(self.bag)
             out[name] = over
@@ -362,10 +366,36 @@ class Mission:
             if self.traverse:
                 summary['plots'].append(traverse_plot(self.bag, self.out / 'plots' / 'traverse.png',
                                                       self.cfg.target_x_m, TARGET_TOLERANCE_M))
+            if self.cfg.compare_passive and not self.cfg.passive:
+                code = self._compare_passive(code, summary)
             (self.out / 'summary.json').write_text(json.dumps(summary, indent=2, default=float))
             self.say(format_summary(summary))
             self.say(f'[mission] bag {self.bag}, plots {self.out / "plots"}, summary {self.out / "summary.json"}')
         return code, summary
+
+    def _compare_passive(self, code: int, summary: dict) -> int:
+        """The same scenario with the passive rover (into <out>/passive): its temperature figures
+        under summary['passive'] and the side-by-side plot. A failed passive run fails the mission."""
+        from dataclasses import replace
+
+        from deprover_sim.mission.comparison import compare_plot, passive_figures
+        if self.interrupted:
+            return code
+        self.say('[mission] the same scenario with the passive rover (radiator always exposed, no law)')
+        cfg = replace(self.cfg, passive=True, compare_passive=False)
+        p_code, p_summary = Mission(cfg, self.out / 'passive', printer=self.say).run()
+        if p_summary is None:
+            summary['passive'] = None
+            summary['end_reason'] = f"{summary['end_reason']}; the passive run recorded nothing (exit {p_code})"
+            summary['exit_code'] = code or 1
+            return code or 1
+        summary['passive'] = passive_figures(p_summary)
+        summary['plots'].append(compare_plot(self.bag, self.out / 'passive' / 'bag', self.out / 'plots' / 'thermal_compare.png'))
+        if p_code != 0:
+            summary['end_reason'] = f"{summary['end_reason']}; the passive run failed: {p_summary.get('end_reason')}"
+            code = code or 1
+            summary['exit_code'] = code
+        return code
 
     def _salvage(self) -> None:
         """The recorder died before closing the bag: keep what its flushed chunks hold."""
@@ -517,8 +547,8 @@ def run(config: Path | None, out: Path | None, hops: int | None, duration: float
     """`deprover mission`: returns the exit status."""
     cfg = load_mission(config)
     if hops is not None:
-        if not 1 <= hops <= MAX_HOP_GOALS:
-            raise UsageError(f'--hops = {hops} is outside the allowed range [1, {MAX_HOP_GOALS}]')
+        if not 0 <= hops <= MAX_HOP_GOALS:
+            raise UsageError(f'--hops = {hops} is outside the allowed range [0, {MAX_HOP_GOALS}] (0: none commanded)')
         cfg.hops = hops
     if duration is not None:
         if not (math.isfinite(duration) and 0 < duration <= 1e6):

@@ -146,3 +146,29 @@ def run_history(p: ThermalParams, model: Model, duration_s: float = DEFAULT_DURA
     return ThermalRun(t_s=t, temp_k=temp, open_fraction=frac, theta_r_rad=theta, thresholds_rad=th,
                       energy={'absorbed_j': e_abs, 'internal_j': e_int, 'emitted_j': e_emit,
                               'stored_j': stored, 'closure_rel_error': closure})
+
+
+def replay_recorded(p: ThermalParams, t_s, attitude_rad, exposure, temp0_k: float,
+                    max_step_s: float = 1.0) -> np.ndarray:
+    """The standalone model fed a recorded history: the temperature at each sample time [K].
+
+    Between samples the attitude (unwrapped) and the exposure are taken linear in time and the
+    temperature advances in RK4 steps of at most max_step_s at their midpoints; the mission's
+    recorded temperature checks against it (the consistency test of the thermal mission)."""
+    t = np.asarray(t_s, dtype=float)
+    att = np.unwrap(np.asarray(attitude_rad, dtype=float))
+    x = np.asarray(exposure, dtype=float)
+    absorbed = absorbed_heat_fn(p)
+    out = np.empty_like(t)
+    temp = float(temp0_k)
+    out[0] = temp
+    for i in range(1, len(t)):
+        span = t[i] - t[i - 1]
+        n = max(1, int(math.ceil(span / max_step_s)))
+        for k in range(n):
+            f = (k + 0.5) / n
+            theta = att[i - 1] + f * (att[i] - att[i - 1])
+            xk = x[i - 1] + f * (x[i] - x[i - 1])
+            temp, _ = step_temperature(p, temp, float(absorbed(theta)), xk, span / n)
+        out[i] = temp
+    return out
