@@ -179,3 +179,55 @@ def test_thresholds_command_matches_the_module():
     th1, th2 = thresholds(P)
     assert data['theta_th1_deg'] == pytest.approx(math.degrees(th1), abs=1e-9)
     assert data['theta_th2_deg'] == pytest.approx(math.degrees(th2), abs=1e-9)
+
+
+# ---------------------------------------------------------------- one meaning at the boundary
+def _coolest_k(p: ThermalParams) -> float:
+    from deprover_sim.thermal.model import equilibrium_temp_k
+    return float(np.min(equilibrium_temp_k(p, np.linspace(0.0, 2 * math.pi, 7201))))
+
+
+def _q_r_at_the_boundary(le_m: float) -> float:
+    """Q_R [W] at which the open face facing its coolest attitude is exactly at temp_max."""
+    lo, hi = 0.0, 50.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if _coolest_k(P.with_(radiator_side_m=le_m, internal_heat_w=mid)) < P.temp_max_k else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def test_too_hot_even_facing_space_means_closed_everywhere_and_never_hot_open_everywhere():
+    from deprover_sim.thermal.model import thresholds
+    q_star = _q_r_at_the_boundary(0.15)
+    assert 9.0 < q_star < 10.0                      # L_E 0.15 m: between the map's 9 and 10 W cells
+    attitudes = np.linspace(0.0, 2 * math.pi, 361)
+    hot = P.with_(radiator_side_m=0.15, internal_heat_w=q_star + 0.05)
+    th = thresholds(hot)
+    assert th == (0.0, 2 * math.pi)
+    law = law_config_for(hot)
+    assert bool(law.closed_band_full) and not bool(law.closed_band_empty)
+    opened, _ = decide(law, np.ones_like(attitudes, dtype=bool), np.zeros_like(attitudes, dtype=bool), attitudes,
+                       np.full_like(attitudes, P.temp_max_k))
+    assert not opened.any(), 'closed everywhere: no attitude opens the lid'
+    # just inside the boundary the law opens only on a narrow arc around the coolest attitude
+    cool = P.with_(radiator_side_m=0.15, internal_heat_w=q_star - 0.05)
+    th1, th2 = thresholds(cool)
+    assert 0.0 < th1 < 0.35 and 2 * math.pi - 0.35 < th2 < 2 * math.pi
+    opened, _ = decide(law_config_for(cool), np.ones_like(attitudes, dtype=bool), np.zeros_like(attitudes, dtype=bool),
+                       attitudes, np.full_like(attitudes, P.temp_max_k))
+    assert 0 < opened.sum() < 40
+    # never too hot: open everywhere
+    cold = P.with_(ground_temp_k=100.0)
+    assert thresholds(cold) == (math.pi, math.pi)
+    assert bool(law_config_for(cold).closed_band_empty) and not bool(law_config_for(cold).closed_band_full)
+
+
+def test_the_paper_law_tmax_is_monotonic_in_q_r():
+    # before the fix (0, 0) meant "closed" to thresholds() and "open everywhere" to the law: at
+    # L_E 0.15 m T_max fell from 114.1 to 111.7 degC from 9 to 10 W
+    q = np.linspace(0.0, 10.0, 21)
+    p = P.with_(radiator_side_m=np.full_like(q, 0.15), internal_heat_w=q)
+    t_max = run_history(p, 'deployment', dt_s=10.0).figures(p)['t_max_c']
+    assert np.all(np.diff(t_max) >= 0.0), t_max
+    # at 10 W the open face is too hot even facing space: closed all 3 h, Q_R t / C = 108 K
+    assert t_max[-1] == pytest.approx(30.0 + 10.0 * 3 * 3600 / P.heat_capacity_j_per_k, abs=1e-6)

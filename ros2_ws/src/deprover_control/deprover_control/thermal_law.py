@@ -11,6 +11,10 @@ What a flight engineer adds (the paper does not):
   closed, keeping the internal heat Q_R in (closed: dT/dt = Q_R / C >= 0), until the temperature
   is back above `cold_release_k`. So the law can never freeze the rover.
 
+Two limits, one meaning each: thresholds equal (Th1 = Th2, e.g. (pi, pi)) make the closed band
+empty: no attitude is too hot, open everywhere; (0, 2 pi) make it the whole turn: every attitude
+is too hot (the open face is above the limit even facing space), closed everywhere.
+
 Angles in rad (any value: the arcs are measured modulo 2 pi); temperatures in K. Pure: no ROS,
 no simulator. Every function works on floats and, elementwise, on numpy arrays (the thermal
 studies run a whole design grid at once).
@@ -59,9 +63,14 @@ class LawConfig:
                              f'{self.cold_release_k!r} K')
 
     @property
+    def closed_band_full(self):
+        """True where every attitude is too hot, (Th1, Th2) = (0, 2 pi): closed everywhere."""
+        return (np.asarray(self.theta_th1_rad) <= 0.0) & (np.asarray(self.theta_th2_rad) >= TWO_PI)
+
+    @property
     def closed_band_empty(self):
-        """True where no attitude is too hot (open everywhere)."""
-        return arc_offset(self.theta_th2_rad, self.theta_th1_rad) == 0.0
+        """True where no attitude is too hot (equal thresholds): open everywhere."""
+        return (arc_offset(self.theta_th2_rad, self.theta_th1_rad) == 0.0) & ~self.closed_band_full
 
 
 def decide(cfg: LawConfig, was_open, cold_hold, theta_r_rad, temp_k):
@@ -70,7 +79,7 @@ def decide(cfg: LawConfig, was_open, cold_hold, theta_r_rad, temp_k):
     h = cfg.hysteresis_rad
     stays_closed_band = in_band(theta_r_rad, cfg.theta_th1_rad - h, cfg.theta_th2_rad + h)
     hot = np.where(was_open, in_band(theta_r_rad, cfg.theta_th1_rad, cfg.theta_th2_rad), stays_closed_band)
-    is_open = ~cold & (~hot | cfg.closed_band_empty)
+    is_open = ~cold & ~cfg.closed_band_full & (~hot | cfg.closed_band_empty)
     if np.ndim(is_open) == 0:
         return bool(is_open), bool(cold)
     return is_open, cold
@@ -85,7 +94,7 @@ def initial_decision(cfg: LawConfig, theta_r_rad, temp_k):
 def switch_distance(cfg: LawConfig, is_open, theta_r_rad, direction):
     """Rotation [rad, >= 0] until the attitude part of the law changes its decision, turning
     in `direction` (+1 counter-clockwise, -1 clockwise) at constant temperature; inf where it
-    never changes (closed band empty)."""
+    never changes (closed band empty or full)."""
     h = cfg.hysteresis_rad
     fwd = direction > 0
     # open: the next entry into (Th1, Th2): at Th1 turning forward, at Th2 turning back
@@ -93,4 +102,4 @@ def switch_distance(cfg: LawConfig, is_open, theta_r_rad, direction):
     target = np.where(is_open, np.where(fwd, cfg.theta_th1_rad, cfg.theta_th2_rad),
                       np.where(fwd, cfg.theta_th2_rad + h, cfg.theta_th1_rad - h))
     dist = np.where(fwd, arc_offset(target, theta_r_rad), arc_offset(theta_r_rad, target))
-    return np.where(cfg.closed_band_empty, np.inf, dist)
+    return np.where(cfg.closed_band_empty | cfg.closed_band_full, np.inf, dist)

@@ -184,7 +184,7 @@ class PlantCore:
         sx, _, sz = cfg.thermal.sun_vector
         self.sun_angle_world = math.atan2(sz, sx)         # sun direction projected on X-Z
         self.sun_irradiance = cfg.thermal.solar_flux_w_m2 * math.hypot(sx, sz)
-        self.truth = self._truth(0.0)
+        self.truth = self._truth(self._exposure(self.y))
 
     # ---------------------------------------------------------------- motor
     def _torque(self, t: float, theta: float, theta_dot: float) -> float:

@@ -77,12 +77,14 @@ def _hop_starts(rec: Recording) -> list[int]:
     return starts
 
 
-def plant_thermal(bag: Path) -> tuple[float, float]:
-    """(heat capacity C [J/K], internal heat Q_R [W]) of the run: from <out>/params.yaml beside
-    the bag (the run's record), else the plant's defaults."""
+def plant_thermal_params(bag: Path):
+    """The run's thermal model (ThermalParams): the plant's parameters from <out>/params.yaml
+    beside the bag (the run's record: rover, thermal design, environment), else the defaults."""
     import yaml
 
-    from deprover_control.params import from_values
+    from deprover_control.motor_control import MotorModel
+    from deprover_control.params import from_values, parameter_names
+    from deprover_control.rover import RoverDescription
     from deprover_sim.plant_core import PlantParams
     values = {}
     params = Path(bag).parent / 'params.yaml'
@@ -92,12 +94,26 @@ def plant_thermal(bag: Path) -> tuple[float, float]:
             values = (doc.get('plant') or {}).get('ros__parameters') or {}
         except yaml.YAMLError:
             values = {}
-    names = {'heat_capacity_j_per_k', 'qr_w'}
-    try:
-        p = from_values(PlantParams, {k: v for k, v in values.items() if k in names})
-    except Exception:       # noqa: BLE001  (a damaged record: the defaults)
-        p = PlantParams()
-    return p.heat_capacity_j_per_k, p.internal_heat_w
+
+    def build(cls):
+        try:
+            return from_values(cls, {k: v for k, v in values.items() if k in parameter_names(cls)})
+        except Exception:       # noqa: BLE001  (a damaged record: the defaults)
+            return cls()
+    return build(PlantParams).plant_config(build(RoverDescription), build(MotorModel)).thermal
+
+
+def thermal_consistency_k(rec: Recording, params) -> float | None:
+    """Largest difference between the recorded temperature and the standalone thermal model fed
+    the recorded attitude and exposure (thermal.history.replay_recorded) [K]."""
+    from deprover_sim.thermal.history import replay_recorded
+    truth = [m for _, m in rec.truth]
+    if len(truth) < 2:
+        return None
+    t = [_stamp(m) / NS_PER_S for m in truth]
+    model = replay_recorded(params, t, [m.attitude_rad for m in truth], [m.radiator_exposure for m in truth],
+                            truth[0].temperature_k)
+    return float(max(abs(a - m.temperature_k) for a, m in zip(model, truth)))
 
 
 def _hops(rec: Recording, thermal: tuple[float, float] | None = None) -> list[dict]:
@@ -268,7 +284,8 @@ def analyze(path: Path) -> dict:
     temp_min_k, temp_max_k = rec.temperature_limits_k()
     above = sum(d for d, k in zip(dt, temps[1:]) if k > temp_max_k)
     below = sum(d for d, k in zip(dt, temps[1:]) if k < temp_min_k)
-    hops = _hops(rec, plant_thermal(path))
+    thermal = plant_thermal_params(path)
+    hops = _hops(rec, (thermal.heat_capacity_j_per_k, thermal.internal_heat_w))
     done = [h for h in hops if h.get('flight_time_s') is not None]
     severities = Counter(_severity_name(m.severity) for _, m in rec.events)
     return {
@@ -287,6 +304,7 @@ def analyze(path: Path) -> dict:
         'temperature_max_c': celsius(max(temps)),
         'time_above_max_s': above,
         'time_below_min_s': below,
+        'thermal_model_max_diff_k': thermal_consistency_k(rec, thermal),
         'time_in_state_s': _state_times(rec, t[-1]),
         'events_by_severity': dict(sorted(severities.items())),
         'controller_to_motor_latency': _latency(rec),

@@ -69,9 +69,11 @@ class MissionConfig:
         return {'rover': self.rover, 'motor': self.motor}
 
 
-def default_mission_file() -> Path:
+def default_mission_file(name: str = 'mission.yaml') -> Path:
+    """A scenario shipped in share/deprover_sim/config (mission.yaml: the default mission;
+    traverse.yaml: the default of a traverse)."""
     from ament_index_python.packages import get_package_share_directory
-    return Path(get_package_share_directory('deprover_sim')) / 'config' / 'mission.yaml'
+    return Path(get_package_share_directory('deprover_sim')) / 'config' / name
 
 
 def load_mission(path: Path | None) -> MissionConfig:
@@ -544,7 +546,10 @@ class Mission:
 def run(config: Path | None, out: Path | None, hops: int | None, duration: float | None, realtime: bool,
         composed: bool = False, target_x: float | None = None, max_hops: int | None = None,
         seed: int | None = None) -> int:
-    """`deprover mission`: returns the exit status."""
+    """`deprover mission`: returns the exit status. A traverse (--target-x) without --config
+    runs the traverse scenario (config/traverse.yaml), not the thermal mission."""
+    if config is None and target_x is not None:
+        config = default_mission_file('traverse.yaml')
     cfg = load_mission(config)
     if hops is not None:
         if not 0 <= hops <= MAX_HOP_GOALS:

@@ -210,8 +210,9 @@ def thresholds(p: ThermalParams, temp_max_k=None, iterations: int = 60):
     """(theta_Th1, theta_Th2) [rad]: where the open equilibrium temperature crosses the
     allowable maximum, on the way down to the surface (Th1 in (0, pi)) and back up (Th2 in
     (pi, 2 pi)), found by bisection (to ~pi 2^-60 rad). Where the face is too hot even facing
-    space, both are 0 (closed everywhere); where it is never too hot, both are pi (open
-    everywhere). Vectorised over array parameters."""
+    space, (0, 2 pi): the closed band is the whole turn (closed everywhere); where it is never
+    too hot, (pi, pi): the band is empty (open everywhere); thermal_law.LawConfig reads both so.
+    Vectorised over array parameters."""
     t_max = p.temp_max_k if temp_max_k is None else temp_max_k
     shape = np.broadcast(np.asarray(p.radiator_side_m), np.asarray(p.internal_heat_w), np.asarray(t_max)).shape
 
@@ -237,7 +238,7 @@ def thresholds(p: ThermalParams, temp_max_k=None, iterations: int = 60):
     never_hot = np.all(curve <= 0.0, axis=0)
     always_hot = np.all(curve > 0.0, axis=0)
     th1 = np.where(never_hot, math.pi, np.where(always_hot, 0.0, th1))
-    th2 = np.where(never_hot, math.pi, np.where(always_hot, 0.0, th2))
+    th2 = np.where(never_hot, math.pi, np.where(always_hot, 2 * math.pi, th2))
     if th1.ndim == 0:
         return float(th1), float(th2)
     return th1, th2
