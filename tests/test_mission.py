@@ -193,6 +193,7 @@ def test_ctrl_c_stops_every_process_and_closes_the_bag(tmp_path):
     ('mission: [1, 2\n', 'is not valid YAML at line'),
     ({'mission': {'hops': 1, 'warp_drive': True}}, 'unknown key "warp_drive"'),
     ({'mission': {'hops': -1}}, '"hops" = -1 is outside the allowed range [0, 1000]'),
+    ({'mission': {'passive': True, 'compare_passive': True}}, '"passive" and "compare_passive" cannot both be true'),
     ({'mission': {'hop_torque_nm': 'lots'}}, '"hop_torque_nm" = \'lots\' must be of type float'),
     ({'flight': {}}, 'expected one top-level key "mission"'),
 ])

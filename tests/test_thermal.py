@@ -231,3 +231,45 @@ def test_the_paper_law_tmax_is_monotonic_in_q_r():
     assert np.all(np.diff(t_max) >= 0.0), t_max
     # at 10 W the open face is too hot even facing space: closed all 3 h, Q_R t / C = 108 K
     assert t_max[-1] == pytest.approx(30.0 + 10.0 * 3 * 3600 / P.heat_capacity_j_per_k, abs=1e-6)
+
+
+# ---------------------------------------------------------------- the thermostat (beyond the paper)
+def test_the_thermostat_is_never_hotter_than_passive_or_paper_and_keeps_more_designs_in_range():
+    from deprover_sim.thermal.history import MAP_LE_M, MAP_QR_W
+    grid = P.with_(radiator_side_m=MAP_LE_M[:, None], internal_heat_w=MAP_QR_W[None, :])
+    figs = {m: run_history(grid, m).figures(grid) for m in ('passive', 'deployment', 'thermostat')}
+    t_max = {m: np.asarray(f['t_max_c']) for m, f in figs.items()}
+    assert np.max(t_max['thermostat'] - t_max['passive']) <= 0.5
+    assert np.max(t_max['thermostat'] - t_max['deployment']) <= 0.5
+    in_range = {m: int(((f['t_max_c'] <= 60.0) & (f['t_min_c'] >= -30.0)).sum()) for m, f in figs.items()}
+    assert in_range['thermostat'] > in_range['deployment'] > in_range['passive'], in_range
+    # where every attitude is too hot for the paper law (closed everywhere: 138 degC at L_E 0.1 m,
+    # 10 W) the thermostat still opens wherever the face sheds heat
+    assert t_max['deployment'][0, -1] == pytest.approx(138.0, abs=1e-6)
+    assert t_max['thermostat'][0, -1] < 120.0
+
+
+def test_a_small_radiator_for_a_day_the_thermostat_beats_the_paper_law_and_the_passive_rover():
+    # the case: L_E 0.1 m, Q_R 4 W, 24 h: the paper law holds the lid closed while the
+    # rover cooks (238 degC), the passive rover 116 degC
+    p = P.with_(radiator_side_m=0.1)
+    t = {m: run_history(p, m, duration_s=24 * 3600.0, dt_s=4.0).figures(p)['t_max_c'] for m in
+         ('passive', 'deployment', 'thermostat')}
+    assert t['deployment'] > 230.0 and 110.0 < t['passive'] < 120.0
+    assert t['thermostat'] <= t['passive'] + 0.5
+
+
+def test_the_thermostat_opens_only_where_opening_cools():
+    from deprover_control.thermal_law import thermostat_decide
+    from deprover_sim.thermal.history import thermostat_config_for
+    from deprover_sim.thermal.model import STEFAN_BOLTZMANN
+    cfg = thermostat_config_for(P)
+    theta = np.linspace(0.0, 2 * math.pi, 721)
+    for temp_c in (-10.0, 20.0, 50.0, 90.0):
+        temp = temp_c + 273.15
+        opened, _ = thermostat_decide(cfg, np.ones_like(theta, dtype=bool), np.zeros_like(theta, dtype=bool), theta,
+                                      np.full_like(theta, temp))
+        net = absorbed_heat_w(P, theta) - P.osr_emissivity * STEFAN_BOLTZMANN * P.area_m2 * temp ** 4
+        assert np.array_equal(opened, net < 0.0), temp_c
+    cold, hold = thermostat_decide(cfg, True, False, 0.0, P.temp_min_k + 9.0)
+    assert (cold, hold) == (False, True), 'the cold guard closes it'

@@ -48,8 +48,9 @@ def test_the_active_rover_sheds_heat_by_a_thermal_hop_and_by_rest_cooling(run):
     assert s['thermal_hops'] >= 1
     thermal = [h for h in s['hops'] if h['thermal']]
     assert thermal[0]['resting_attitude_before'] == 'UPSIDE_DOWN' and thermal[0]['manoeuvre'] == 'deploy_B'
-    # the flight with the law sheds heat beyond Q_R's (the radiator faced space part of it)
-    assert all(q > 0.0 for q in s['heat_shed_per_flight_j'])
+    # the flight with the law sheds heat beyond Q_R's (the radiator faced space part of it):
+    # about 110 J for a 68 s deploy-B flight
+    assert s['heat_shed_per_flight_j'] and all(q > 50.0 for q in s['heat_shed_per_flight_j'])
     assert s['landings_open'] == 0
     assert s['time_in_state_s']['REST_OPEN'] > 300.0, 'rest cooling once upright'
     assert s['passive']['time_in_state_s']['REST_OPEN'] == 0.0 and s['passive']['hops_completed'] == 0
@@ -66,4 +67,6 @@ def test_the_side_by_side_plot_and_the_printed_report(run):
     proc, out, s = run
     assert (out / 'plots' / 'thermal_compare.png').stat().st_size > 20_000
     assert str(out / 'plots' / 'thermal_compare.png') in s['plots']
-    assert 'passive rover' in proc.stdout and 'thermal hops          1' in proc.stdout
+    import re
+    assert 'passive rover' in proc.stdout
+    assert int(re.findall(r'thermal hops +([0-9]+)', proc.stdout)[-1]) == s['thermal_hops']

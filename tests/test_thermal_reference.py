@@ -95,6 +95,15 @@ def test_thresholds_reference_and_controller_defaults():
     assert (law.cold_guard_k, law.cold_release_k) == pytest.approx((P.temp_min_k + 10.0, P.temp_min_k + 15.0))
 
 
+def test_the_thermostats_radiator_defaults_are_the_thermal_modules():
+    # the controller's radiator_* defaults (6 significant digits) are Table 1's radiator model
+    from deprover_sim.thermal.model import radiator_model
+    m, cfg = radiator_model(P), ControllerConfig()
+    for got, want in ((cfg.radiator_sun_w, m.sun_w), (cfg.radiator_sun_x, m.sun_x), (cfg.radiator_sun_z, m.sun_z),
+                      (cfg.radiator_ground_w, m.ground_w), (cfg.radiator_emission_w_per_k4, m.emission_w_per_k4)):
+        assert got == pytest.approx(float(want), rel=1e-5)
+
+
 # (value at dt = 2 s, 1 s, 0.5 s); tolerance TOL_FACTOR x the largest change
 HISTORY_REF = {
     ('passive', 't_final_c'): (82.700841992, 82.700849659, 82.700846996),

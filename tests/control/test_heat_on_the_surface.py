@@ -144,7 +144,7 @@ def test_no_thermal_hop_while_far_from_the_limit_upright_passive_or_switched_off
     assert _heating(Rover(CFG), UP, kelvin(52.0), 5)[-1].state == S.REST_OPEN
 
 
-def test_a_thermal_hop_is_not_an_action_goal_and_a_queued_goal_still_flies_after_it():
+def test_a_thermal_hop_is_not_an_action_goal_and_a_scheduled_goal_keeps_its_place():
     r = Rover(CFG)
     ok, _ = r.core.request_hop(HopMode.TORQUE, 2e-3, 0.0, start=HopStart.AT_TIME, start_time_s=5000.0)
     assert ok
@@ -163,3 +163,91 @@ def test_the_rest_temperatures_must_lie_inside_the_limits():
         ControllerConfig(rest_close_below_k=kelvin(50.0))
     with pytest.raises(ConfigError, match='thermal_hop_torque_nm'):
         ControllerConfig(thermal_hop_torque_nm=1.0)
+
+
+# ---------------------------------------------------------------- the thermostat policy in flight
+@pytest.mark.parametrize('attitude_deg, temp_c, policy, state', [
+    (0.0, 50.0, 'thermostat', S.OPEN),              # radiator to space: opening cools
+    (180.0, 50.0, 'thermostat', S.FLIGHT_CLOSED),   # facing the 140 degC surface: it would heat
+    (90.0, 50.0, 'thermostat', S.FLIGHT_CLOSED),    # on its side at 50 degC: 24 W in, 20 W out
+    (90.0, 74.0, 'thermostat', S.OPEN),             # ... at 74 degC: 26 W out, it cools
+    (90.0, 74.0, 'paper', S.FLIGHT_CLOSED),         # the paper's law: inside (th1, th2), closed
+])
+def test_the_thermostat_opens_in_flight_where_opening_cools(attitude_deg, temp_c, policy, state):
+    r = Rover(ControllerConfig(multirate=False, policy=policy))
+    r.ground(temp_k=kelvin(temp_c))
+    r.hop(1e-3)
+    out = r.flight(math.radians(attitude_deg), temp_k=kelvin(temp_c))
+    assert out.state == state, out.reason
+
+
+def test_policy_must_be_paper_or_thermostat():
+    from deprover_control.params import ConfigError
+    with pytest.raises(ConfigError, match='policy'):
+        ControllerConfig(policy='bang-bang')
+
+
+# ---------------------------------------------------------------- faults while the lid is out
+def _open_at_rest(r: Rover) -> float:
+    _resting(r, UP, HOT_K)
+    target = r.core.rest_open_target_rad()
+    _resting(r, UP, HOT_K, 0.1, hinge_rad=target)
+    return target
+
+
+def test_safe_during_rest_cooling_closes_at_the_slow_limits_not_the_flight_loops():
+    from deprover_control.enums import Opcode
+    r = Rover(CFG)
+    target = _open_at_rest(r)
+    r.core.service(Opcode.SAFE, [])
+    out = r.ground(temp_k=HOT_K, hinge_rad=target, resting=UP)
+    assert out.state == S.SAFE
+    assert (out.command.mode, out.command.target, out.command.max_torque_nm, out.command.max_rate_radps) == (
+        MotorMode.POSITION, 0.0, CFG.rest_lid_torque_nm, CFG.rest_lid_rate_radps)
+    out = r.ground(temp_k=HOT_K, hinge_rad=0.0, hinge_rate_radps=0.0, resting=UP)    # closed: the stop holds it
+    assert out.command.mode == MotorMode.OFF
+    out = r.ground(temp_k=HOT_K, hinge_rad=0.5, resting=UP)                          # later: the flight loop again
+    assert out.command.max_torque_nm == CFG.lid_torque_nm
+
+
+def test_thrown_off_the_ground_while_rest_cooling_is_safe_and_aborts_the_queue():
+    r = Rover(CFG)
+    target = _open_at_rest(r)
+    ok, _ = r.core.request_hop(HopMode.TORQUE, 1e-3, 0.0, start=HopStart.AT_TIME, start_time_s=1e4)
+    assert ok
+    for _ in range(int(CFG.settle_s * 50) + 2):
+        out = r.flight(0.0, temp_k=HOT_K, hinge_rad=target)
+    assert out.state == S.SAFE and 'left the ground' in out.reason
+    assert r.core.queue == [] and any(e.code == EventCode.GOALS_ABORTED for e in r.events)
+
+
+def test_a_swing_that_never_arrives_swings_back_and_blocks_rest_cooling_then_a_stuck_lid_is_safe():
+    r = Rover(CFG)
+    _resting(r, UP, HOT_K)
+    limit_s = r.core._rest_swing_limit_ns() / NS_PER_S
+    out = _resting(r, UP, HOT_K, limit_s + 1.0, hinge_rad=0.3)           # the lid stays at 0.3 rad
+    assert out.state == S.REST_OPEN and out.command.target == 0.0, 'swinging back'
+    assert any('did not reach the ground' in e.text for e in r.events)
+    out = _resting(r, UP, HOT_K, limit_s + 1.0, hinge_rad=0.3)           # and never gets back
+    assert out.state == S.SAFE and 'did not close' in out.reason
+
+
+def test_a_now_goal_during_rest_cooling_is_accepted_closes_the_lid_and_flies():
+    r = Rover(CFG)
+    target = _open_at_rest(r)
+    ok, why = r.core.request_hop(HopMode.TORQUE, 1e-3, 0.0)
+    assert ok, why
+    out = _resting(r, UP, HOT_K, 0.1, hinge_rad=target)
+    assert out.state == S.REST_OPEN and out.command.target == 0.0
+    out = _resting(r, UP, HOT_K, 0.1, hinge_rad=0.0, hinge_rate_radps=0.0)
+    assert out.state == S.HOP
+
+
+@pytest.mark.parametrize('fields, message', [
+    ({'rest_lid_torque_nm': 1e-7}, 'rest_lid_torque_nm = 1e-07 N m is outside the allowed range'),
+    ({'thermal_trend_s': 10.0}, 'thermal_trend_s = 10 s is outside the allowed range [20, 86400] s'),
+])
+def test_rest_settings_that_could_not_work_are_refused(fields, message):
+    from deprover_control.params import ConfigError
+    with pytest.raises(ConfigError, match=message.replace('[', r'\[').replace(']', r'\]').replace('(', r'\(')):
+        ControllerConfig(**fields)

@@ -8,6 +8,7 @@
     any state --stale input / sensor out of range / over- or under-temperature / SAFE cmd--> SAFE
     SAFE --RESET (inputs fresh, temperature in limits)--> CLOSED
     CLOSED --upright at rest, hotter than rest_open_above--> REST_OPEN --cool, or a goal due--> CLOSED
+    REST_OPEN --off the ground > settle_s, or the lid not back in time--> SAFE (closes at the slow limits)
 
 Beyond the paper, two ways to shed heat on the surface (`docs/thermal_mission.md`): rest cooling
 (REST_OPEN: upright, the lid swung open slowly, at a torque B's weight holds down, until it lies
@@ -33,7 +34,8 @@ from deprover_control.params import DEG, DEGC, DELTA_DEGC, ConfigError, check_fi
 from deprover_control.resting import MANOEUVRE_BY_FACE
 from deprover_control.traverse import CHANGES_FACE, MANOEUVRES, RangeCalibration, TraverseConfig, plan_hop
 from deprover_control.rover import RoverDescription
-from deprover_control.thermal_law import LawConfig, decide, switch_distance
+from deprover_control.thermal_law import (POLICIES, LawConfig, RadiatorModel, ThermostatConfig, decide,
+                                          switch_distance, thermostat_decide, thermostat_switch_distance)
 from deprover_control.thermal_trend import TemperatureTrend
 from deprover_control.units import NS_PER_S, celsius, seconds_to_ns
 
@@ -44,6 +46,7 @@ MAX_HOP_GOALS = 1000               # queued Hop goals at most (the action's resu
 REST_ABOVE_GROUND_RAD = math.radians(2.0)   # rest cooling: the swing stops this short of the ground, then motor off
 REST_REACHED_RAD = math.radians(0.5)        # ... within this of that target: reached
 REST_CLOSED_RAD = 0.01             # rest cooling: swung back within this of the stop (and still): closed
+REST_BLOCKED_S = 3600.0            # rest cooling: after a swing open that stalled, none for this long
 
 
 @dataclass(frozen=True)
@@ -56,6 +59,20 @@ class ControllerConfig:
     theta_th2_rad: float = spec(288.450, 'upper attitude threshold theta_Th2 of eq. (1)',
                                 edge=DEG, lo=180.0, hi=360.0, lo_open=True, hi_open=True)
     hysteresis_rad: float = spec(3.0, 'hysteresis band around the thresholds', edge=DEG, lo=0.0, hi=89.0)
+    policy: str = spec('paper', 'flight law: paper (eq. 1-2, attitude thresholds) or thermostat (beyond the paper: '
+                                'open where opening cools at the present attitude and temperature)',
+                       choices=POLICIES)
+    # the open radiator as the thermostat knows it (computed from the plant's thermal model by the
+    # orchestrator; these defaults are Table 1's, held to the model by a test)
+    radiator_sun_w: float = spec(6.06, 'thermostat: a_s S A, the sun on the open radiator facing it', 'W', lo=0.0)
+    radiator_sun_x: float = spec(0.0435779, 'thermostat: sun direction, X component', lo=-1.0, hi=1.0)
+    radiator_sun_z: float = spec(0.8660254, 'thermostat: sun direction, Z component', lo=-1.0, hi=1.0)
+    radiator_ground_w: float = spec(24.053, 'thermostat: surface IR and albedo on the radiator facing the surface, '
+                                            'half of it', 'W', lo=0.0)
+    radiator_emission_w_per_k4: float = spec(1.81452e-9, 'thermostat: e sigma A of the radiator', 'W/K^4',
+                                             lo=0.0, lo_open=True)
+    thermostat_hysteresis_k: float = spec(0.3, 'thermostat: opens once opening cools by this much more',
+                                          edge=DELTA_DEGC, lo=0.0, hi=20.0)
     temp_max_k: float = spec(60.0, 'allowable maximum temperature', edge=DEGC, lo=-273.15, lo_open=True)
     temp_min_k: float = spec(-30.0, 'allowable minimum temperature', edge=DEGC, lo=-273.15, lo_open=True)
     cold_guard_margin_k: float = spec(10.0, 'cold guard: lid held closed below temp_min + this', edge=DELTA_DEGC,
@@ -106,7 +123,7 @@ class ControllerConfig:
                                            'docs/thermal_mission.md)', 'N m', lo=0.0, lo_open=True)
     rest_lid_rate_radps: float = spec(0.05, 'rate limit of the slow lid swing at rest', 'rad/s', lo=0.0, lo_open=True)
     rest_lid_period_s: float = spec(0.02, 'control period during the slow lid swing at rest (the driver\'s rate '
-                                          'loop rings above about 0.05 s with the lid\'s inertia)', 's', lo=1e-3, hi=1.0)
+                                          'loop rings above about 0.05 s with the lid\'s inertia)', 's', lo=1e-3, hi=0.05)
     thermal_hops: bool = spec(True, 'hop when resting closed (rest cooling not possible) and the temperature '
                                     'trend reaches temp_max within thermal_hop_margin_s')
     thermal_hop_margin_s: float = spec(1200.0, 'thermal hop: predicted time to temp_max below this', 's',
@@ -131,8 +148,19 @@ class ControllerConfig:
         if self.cold_guard_margin_k > self.cold_release_margin_k:
             raise ConfigError('cold_guard_margin_c must not exceed cold_release_margin_c')
         if not self.temp_min_k < self.rest_close_below_k < self.rest_open_above_k < self.temp_max_k:
-            raise ConfigError('rest cooling temperatures must satisfy temp_min < rest_close_below < '
-                              'rest_open_above < temp_max')
+            raise ConfigError(f'rest cooling temperatures must satisfy temp_min_c < rest_close_below_c < '
+                              f'rest_open_above_c < temp_max_c (got {celsius(self.temp_min_k):g} < '
+                              f'{celsius(self.rest_close_below_k):g} < {celsius(self.rest_open_above_k):g} < '
+                              f'{celsius(self.temp_max_k):g} degC)')
+        lift = 1.2 * self.rover.mass_a_kg * self.rover.gravity_mps2 * 0.5 * self.rover.width_m
+        if self.rest_lid_torque_nm < lift:
+            raise ConfigError(f'rest_lid_torque_nm = {self.rest_lid_torque_nm:g} N m is outside the allowed range '
+                              f'[{lift:.3g}, inf) N m (1.2 x the lid\'s weight torque m_A g r/2: it could not lift it)')
+        sample_s = max(self.rest_period_s, 1.0 / self.rover.temperature_rate_hz)
+        if self.thermal_trend_s < 4.0 * sample_s:
+            raise ConfigError(f'thermal_trend_s = {self.thermal_trend_s:g} s is outside the allowed range '
+                              f'[{4.0 * sample_s:g}, 86400] s (the trend needs samples over half of it, one per '
+                              f'max(rest_period_s, thermometer period) = {sample_s:g} s)')
         if self.thermal_hop_torque_nm > self.max_hop_torque_nm:
             raise ConfigError(f'thermal_hop_torque_nm = {self.thermal_hop_torque_nm:g} N m exceeds '
                               f'max_hop_torque_nm = {self.max_hop_torque_nm:g} N m')
@@ -143,6 +171,13 @@ class ControllerConfig:
         return LawConfig(self.theta_th1_rad, self.theta_th2_rad, self.hysteresis_rad,
                          cold_guard_k=self.temp_min_k + self.cold_guard_margin_k,
                          cold_release_k=self.temp_min_k + self.cold_release_margin_k)
+
+    @property
+    def thermostat(self) -> ThermostatConfig:
+        """The thermostat policy with the radiator model and the law's cold guard."""
+        model = RadiatorModel(self.radiator_sun_w, self.radiator_sun_x, self.radiator_sun_z, self.radiator_ground_w,
+                              self.radiator_emission_w_per_k4)
+        return ThermostatConfig(model, self.thermostat_hysteresis_k, self.law.cold_guard_k, self.law.cold_release_k)
 
     @property
     def escape_velocity_mps(self) -> float:
@@ -240,6 +275,7 @@ class ThermalControllerCore:
     def __init__(self, cfg: ControllerConfig) -> None:
         self.cfg = cfg
         self.law = cfg.law
+        self.thermostat = cfg.thermostat
         self.state = S.CLOSED
         self.reason = 'start: on the surface, closed'
         self.law_open = False
@@ -287,6 +323,9 @@ class ThermalControllerCore:
         self.rest_released = False               # REST_OPEN: over the top, motor off, the lid on the ground
         self._thermal_why = ''
         self.rest_airborne_ns: int | None = None  # REST_OPEN: off the ground since
+        self.rest_swing = False                  # the lid is out of its stop since REST_OPEN began
+        self.rest_swing_since_ns = 0             # the present swing (open or back) began
+        self.rest_blocked_until_ns = -1          # no rest cooling before this (a swing that failed)
 
     @property
     def phase(self) -> Phase:
@@ -331,6 +370,10 @@ class ThermalControllerCore:
             return DeployCmd(MotorMode.POSITION, target, c.rest_lid_torque_nm, c.rest_lid_rate_radps)
         if self._resting_closed() or self._coasting():
             return DeployCmd(MotorMode.OFF, self._lid_target(), c.lid_torque_nm, c.lid_rate_radps)
+        if self.rest_swing and self.phase == Phase.ON_GROUND and self.state in (S.CLOSED, S.SAFE):
+            # left REST_OPEN with the lid still out (a fault, a RESET): back at the slow limits,
+            # not at the flight loop's (which would throw the rover)
+            return DeployCmd(MotorMode.POSITION, 0.0, c.rest_lid_torque_nm, c.rest_lid_rate_radps)
         target = c.open_rad if self.state == S.OPEN else 0.0
         return DeployCmd(MotorMode.POSITION, target, c.lid_torque_nm, c.lid_rate_radps)
 
@@ -403,7 +446,7 @@ class ThermalControllerCore:
         if start == HopStart.NOW:
             if self.hopping():
                 return None, f'already hopping (state {self.state.name})'
-            if self.state != S.CLOSED:
+            if self.state not in (S.CLOSED, S.REST_OPEN):   # REST_OPEN: closes first, then flies
                 return None, f'not ready: state {self.state.name} ({self.reason})'
             if self.phase != Phase.ON_GROUND:
                 return None, 'not on the ground'
@@ -566,6 +609,13 @@ class ThermalControllerCore:
             return f'under-temperature {celsius(t):.1f} degC < {celsius(c.safe_temp_min_k):.1f} degC'
         return None
 
+    def _enter_safe(self, why: str) -> None:
+        """SAFE: a hop in progress fails, queued goals are aborted."""
+        if self.hopping():
+            self._end_hop(False, f'SAFE: {why}')
+        self._abort_queue(f'SAFE: {why}')
+        self._go(S.SAFE, why, Severity.WARNING_HI)
+
     def input_lost(self, what: str, topic: str) -> None:
         """A tick's input never came (lockstep timeout): a fault, SAFE at once. `what` says what
         is now stale (e.g. 'attitude estimate stale'), `topic` where it should have come from."""
@@ -608,6 +658,9 @@ class ThermalControllerCore:
             self.resting, self.resting_confidence = x.resting, x.resting_confidence
         if math.isfinite(x.position_x_m):
             self.position_x = x.position_x_m
+        if (self.rest_swing and self.state != S.REST_OPEN and abs(self.last_hinge) <= REST_CLOSED_RAD
+                and abs(self.last_hinge_rate) < self.cfg.still_rate_radps):
+            self.rest_swing = False
         on_ground_closed = self.state == S.CLOSED and x.phase == Phase.ON_GROUND
         if not on_ground_closed:
             self.ready_since_ns = None
@@ -674,8 +727,9 @@ class ThermalControllerCore:
             return                                   # a goal comes first
         upright = self.resting == RestingAttitude.UPRIGHT
         if c.rest_cooling and upright:
-            if self.temp_k > c.rest_open_above_k:
+            if self.temp_k > c.rest_open_above_k and self.now_ns >= self.rest_blocked_until_ns:
                 self.rest_lid_open, self.rest_released = True, False
+                self.rest_swing, self.rest_swing_since_ns = True, self.now_ns
                 self.trend.reset()
                 self._go(S.REST_OPEN, f'rest cooling: upright at {celsius(self.temp_k):.1f} degC > '
                                       f'{celsius(c.rest_open_above_k):.1f} degC: lid swinging open slowly')
@@ -693,6 +747,12 @@ class ThermalControllerCore:
                                  f'predicted in {ttl:.0f} s (< {c.thermal_hop_margin_s:g} s), resting {face}')
             self._start_due_goal()
 
+    def _rest_swing_limit_ns(self) -> int:
+        """A slow swing (open or back) that has not arrived by then has failed: twice the
+        rate-limited travel plus a minute [ns]."""
+        c = self.cfg
+        return seconds_to_ns(2.0 * self.rest_open_target_rad() / c.rest_lid_rate_radps + 60.0)
+
     def rest_open_target_rad(self) -> float:
         """Where the slow swing open stops: just short of the lid reaching the ground [rad]."""
         return self.cfg.rover.lid_on_ground_rad - REST_ABOVE_GROUND_RAD
@@ -705,7 +765,7 @@ class ThermalControllerCore:
             if self.rest_airborne_ns is None:
                 self.rest_airborne_ns = self.now_ns
             if self.now_ns - self.rest_airborne_ns > seconds_to_ns(c.settle_s):
-                self._go(S.SAFE, 'rest cooling: the rover left the ground', Severity.WARNING_HI)
+                self._enter_safe('rest cooling: the rover left the ground')
             return
         self.rest_airborne_ns = None
         why_close = None
@@ -713,8 +773,23 @@ class ThermalControllerCore:
             why_close = f'cooled to {celsius(self.temp_k):.1f} degC < {celsius(c.rest_close_below_k):.1f} degC'
         elif self._head_due():
             why_close = 'a hop goal is due'
+        swing_ns = self.now_ns - self.rest_swing_since_ns
+        if not self.rest_released and swing_ns > self._rest_swing_limit_ns():
+            limit = self._rest_swing_limit_ns() / NS_PER_S
+            if not self.rest_lid_open:
+                self._enter_safe(f'rest cooling: the lid did not close within {limit:.0f} s '
+                                 f'(hinge at {math.degrees(self.last_hinge):.1f} deg)')
+                return
+            # the swing open stalled: back, and no rest cooling for an hour
+            self._event(Severity.WARNING_HI, EventCode.NONE,
+                        f'rest cooling: the lid did not reach the ground within {limit:.0f} s '
+                        f'(hinge at {math.degrees(self.last_hinge):.1f} deg): swinging back, no rest '
+                        f'cooling for {REST_BLOCKED_S:g} s')
+            self.rest_blocked_until_ns = self.now_ns + seconds_to_ns(REST_BLOCKED_S)
+            why_close = why_close or 'the swing open stalled'
         if self.rest_lid_open and why_close:
             self.rest_lid_open, self.rest_released = False, False
+            self.rest_swing_since_ns = self.now_ns
             self.reason = f'rest cooling: {why_close}: lid swinging back slowly'
         if (self.rest_lid_open and not self.rest_released
                 and self.last_hinge >= self.rest_open_target_rad() - REST_REACHED_RAD):
@@ -722,6 +797,7 @@ class ThermalControllerCore:
             self.reason = 'rest cooling: lid just above the ground, motor off: it comes to rest there'
         if (not self.rest_lid_open and abs(self.last_hinge) <= REST_CLOSED_RAD
                 and abs(self.last_hinge_rate) < c.still_rate_radps):
+            self.rest_swing = False
             self._go(S.CLOSED, 'rest cooling over: lid closed')
 
     # ------------------------------------------------------------------ the control period
@@ -776,7 +852,12 @@ class ThermalControllerCore:
             if math.isfinite(self.last_ttl_s):
                 period = min(period, self.last_ttl_s - c.close_margin_s)
             if not c.passive and abs(self.last_rate) > 0.0 and self.attitude_ns is not None:
-                turn = switch_distance(self.law, self.state == S.OPEN, self._attitude, math.copysign(1.0, self.last_rate))
+                direction = math.copysign(1.0, self.last_rate)
+                if c.policy == 'thermostat' and self.temp_k is not None:
+                    turn = thermostat_switch_distance(self.thermostat, self.state == S.OPEN, self._attitude,
+                                                      direction, self.temp_k)
+                else:
+                    turn = switch_distance(self.law, self.state == S.OPEN, self._attitude, direction)
                 period = min(period, float(turn) / abs(self.last_rate))
             return max(fast, seconds_to_ns(period))
         # CLOSED or SAFE (on the ground: at rest, SAFE ticks as slowly as CLOSED)
@@ -805,14 +886,21 @@ class ThermalControllerCore:
             return
         if self.temp_k is None:
             return
-        self.law_open, self.cold_hold = decide(self.law, self.law_open if self.state == S.OPEN else False,
-                                               self.cold_hold, x.attitude_rad, self.temp_k)
+        was_open = self.law_open if self.state == S.OPEN else False
+        if self.cfg.policy == 'thermostat':
+            self.law_open, self.cold_hold = thermostat_decide(self.thermostat, was_open, self.cold_hold,
+                                                              x.attitude_rad, self.temp_k)
+        else:
+            self.law_open, self.cold_hold = decide(self.law, was_open, self.cold_hold, x.attitude_rad, self.temp_k)
+        thermostat = self.cfg.policy == 'thermostat'
+        at = f'theta_R = {math.degrees(x.attitude_rad):.1f} deg'
         if self.law_open:
             if self.state != S.OPEN:
-                self._go(S.OPEN, f'{why}: radiator faces space (theta_R = {math.degrees(x.attitude_rad):.1f} deg)')
+                self._go(S.OPEN, f'{why}: ' + (f'opening cools ({at}, {celsius(self.temp_k):.1f} degC)' if thermostat
+                                               else f'radiator faces space ({at})'))
         else:
             reason = ('cold guard' if self.cold_hold else
-                      f'radiator faces the surface (theta_R = {math.degrees(x.attitude_rad):.1f} deg)')
+                      f'opening would not cool ({at})' if thermostat else f'radiator faces the surface ({at})')
             if self.state != S.FLIGHT_CLOSED:
                 self._go(S.FLIGHT_CLOSED, f'{why}: {reason}')
 

@@ -65,7 +65,7 @@ class LawConfig:
     @property
     def closed_band_full(self):
         """True where every attitude is too hot, (Th1, Th2) = (0, 2 pi): closed everywhere."""
-        return (np.asarray(self.theta_th1_rad) <= 0.0) & (np.asarray(self.theta_th2_rad) >= TWO_PI)
+        return (np.asarray(self.theta_th1_rad) == 0.0) & (np.asarray(self.theta_th2_rad) == TWO_PI)
 
     @property
     def closed_band_empty(self):
@@ -103,3 +103,65 @@ def switch_distance(cfg: LawConfig, is_open, theta_r_rad, direction):
                       np.where(fwd, cfg.theta_th2_rad + h, cfg.theta_th1_rad - h))
     dist = np.where(fwd, arc_offset(target, theta_r_rad), arc_offset(theta_r_rad, target))
     return np.where(cfg.closed_band_empty | cfg.closed_band_full, np.inf, dist)
+
+
+# ---------------------------------------------------------------- the thermostat (beyond the paper)
+POLICIES = ('paper', 'thermostat')
+
+
+@dataclass(frozen=True)
+class RadiatorModel:
+    """What the thermostat knows of the open radiator B1: the heat it absorbs at attitude theta,
+    sun_w max(0, sun_z cos theta - sun_x sin theta) + ground_w (1 - cos theta) [W], and its
+    emission coefficient e sigma A [W/K^4] (the plant's thermal model in five numbers, computed
+    from it, never typed in: `deprover_sim.thermal.model.radiator_model`)."""
+
+    sun_w: float
+    sun_x: float
+    sun_z: float
+    ground_w: float
+    emission_w_per_k4: float
+
+    def absorbed_w(self, theta_r_rad):
+        c, s = np.cos(theta_r_rad), np.sin(theta_r_rad)
+        return self.sun_w * np.maximum(0.0, self.sun_z * c - self.sun_x * s) + self.ground_w * (1.0 - c)
+
+
+@dataclass(frozen=True)
+class ThermostatConfig:
+    """The thermostat: open wherever opening cools the rover at its present attitude (the face
+    emits more than it absorbs), with a temperature hysteresis, and never when cold (the same
+    cold guard as the paper's law) [K]."""
+
+    model: RadiatorModel
+    hysteresis_k: float = 0.3
+    cold_guard_k: float = 243.15 + 10.0
+    cold_release_k: float = 243.15 + 15.0
+
+
+def thermostat_decide(cfg: ThermostatConfig, was_open, cold_hold, theta_r_rad, temp_k):
+    """Next (open, cold_hold): closed -> open once opening cools by the hysteresis margin
+    (e sigma A (T - h)^4 > Q_abs(theta)), open -> closed as soon as it no longer cools or the
+    rover is cold. Elementwise over arrays."""
+    t = np.asarray(temp_k, dtype=float)
+    cold = np.where(cold_hold, t < cfg.cold_release_k, t < cfg.cold_guard_k)
+    q = cfg.model.absorbed_w(theta_r_rad)
+    k = cfg.model.emission_w_per_k4
+    cools = k * t ** 4 > q
+    cools_clearly = k * np.maximum(t - cfg.hysteresis_k, 0.0) ** 4 > q
+    is_open = ~cold & np.where(was_open, cools, cools_clearly)
+    if np.ndim(is_open) == 0:
+        return bool(is_open), bool(cold)
+    return is_open, cold
+
+
+def thermostat_switch_distance(cfg: ThermostatConfig, is_open: bool, theta_r_rad: float, direction: float,
+                               temp_k: float, step_rad: float = math.radians(1.0)) -> float:
+    """Rotation [rad] until the thermostat's decision changes, turning in `direction` at constant
+    temperature, to step_rad (scanned over one turn); inf if it does not change in a turn."""
+    k = np.arange(1, int(math.ceil(TWO_PI / step_rad)) + 1)
+    angles = theta_r_rad + math.copysign(1.0, direction) * step_rad * k
+    opened, _ = thermostat_decide(cfg, np.full(k.shape, is_open), np.zeros(k.shape, dtype=bool), angles,
+                                  np.full(k.shape, float(temp_k)))
+    changed = np.flatnonzero(opened != is_open)
+    return float(step_rad * k[changed[0]] - step_rad) if changed.size else math.inf

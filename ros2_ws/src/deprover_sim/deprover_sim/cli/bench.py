@@ -53,7 +53,8 @@ def bench_thermal(repeat: int) -> dict:
     passive_s, _ = _best_of(lambda: run_history(p, 'passive'), repeat)
     deploy_s, _ = _best_of(lambda: run_history(p, 'deployment'), repeat)
     grid = p.with_(radiator_side_m=MAP_LE_M[:, None], internal_heat_w=MAP_QR_W[None, :])
-    map_s, _ = _best_of(lambda: [run_history(grid, m) for m in ('passive', 'deployment')], max(1, repeat // 2))
+    map_s, _ = _best_of(lambda: [run_history(grid, m) for m in ('passive', 'deployment', 'thermostat')],
+                        max(1, repeat // 2))
     return {'thermal_history_wall_s': max(passive_s, deploy_s), 'thermal_history_passive_wall_s': passive_s,
             'thermal_history_deployment_wall_s': deploy_s, 'thermal_map_wall_s': map_s,
             'thermal_map_designs': int(MAP_LE_M.size * MAP_QR_W.size)}
@@ -102,7 +103,7 @@ LABELS = {
     'thermal_history_wall_s': '3-hour thermal history, slower model [s]',
     'thermal_history_passive_wall_s': '  passive [s]',
     'thermal_history_deployment_wall_s': '  deployment [s]',
-    'thermal_map_wall_s': 'thermal-map, 99 designs x 2 models, 3 h [s]',
+    'thermal_map_wall_s': 'thermal-map, 99 designs x 3 models (passive, deployment, thermostat), 3 h [s]',
     'ring_roundtrips_per_s': 'bare 4-node ring, one process, EventsExecutor [round trips/s]',
     'ring_roundtrips_per_s_single_threaded': '  the same, SingleThreadedExecutor [round trips/s]',
     'ring_roundtrips_per_s_multiprocess': 'bare 4-node ring, 4 processes, EventsExecutor [round trips/s]',

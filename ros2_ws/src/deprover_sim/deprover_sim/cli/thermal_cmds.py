@@ -76,7 +76,8 @@ from deprover_sim.cli.hop_cmds import emit as _emit  # noqa: E402  (one output c
 
 
 def _common_run_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument('--model', choices=('passive', 'deployment'), default='deployment')
+    p.add_argument('--model', choices=('passive', 'deployment', 'thermostat'), default='deployment',
+                   help='passive (always open), deployment (the paper\'s law) or thermostat (open where it cools)')
     p.add_argument('--duration', type=float, default=3 * 3600.0, metavar='S', help='run length [s] (10800 = 3 h)')
     p.add_argument('--dt', type=float, default=2.0, metavar='S', help='integration step [s] (2)')
     p.add_argument('--json', action='store_true')
@@ -94,7 +95,7 @@ def register(sub) -> None:
     add_thermal_args(p)
     _common_run_args(p)
     p.set_defaults(func=cmd_sweep)
-    p = sub.add_parser('thermal-map', help='max/min temperature over an (L_E, Q_R) grid, both models')
+    p = sub.add_parser('thermal-map', help='max/min temperature over an (L_E, Q_R) grid, every model')
     add_thermal_args(p, design=False)
     p.add_argument('--duration', type=float, default=3 * 3600.0, metavar='S')
     p.add_argument('--dt', type=float, default=2.0, metavar='S')
@@ -182,19 +183,22 @@ def cmd_map(args: argparse.Namespace) -> int:
     from deprover_sim.thermal.history import run_history
     _check_duration(args)
     params = thermal_params(args, radiator_side_m=MAP_LE_M[:, None], internal_heat_w=MAP_QR_W[None, :])
-    maps = {}
-    for model in ('passive', 'deployment'):
+    maps, in_range = {}, {}
+    for model in ('passive', 'deployment', 'thermostat'):
         figs = run_history(params, model, args.duration, args.dt).figures(params)
         maps[model] = {k: np.asarray(figs[k]).tolist() for k in ('t_max_c', 't_min_c', 'open_fraction')}
-    tmax = np.asarray(maps['deployment']['t_max_c'])
-    tmin = np.asarray(maps['deployment']['t_min_c'])
-    ok = (tmax <= args.t_max_c) & (tmin >= args.t_min_c)
-    passive_ok = (np.asarray(maps['passive']['t_max_c']) <= args.t_max_c) & (np.asarray(maps['passive']['t_min_c']) >= args.t_min_c)
+        in_range[model] = (np.asarray(figs['t_max_c']) <= args.t_max_c) & (np.asarray(figs['t_min_c']) >= args.t_min_c)
+    ok, passive_ok = in_range['deployment'], in_range['passive']
     region = [{'le_m': float(MAP_LE_M[i]), 'qr_w': float(MAP_QR_W[j])} for i, j in zip(*np.nonzero(ok))]
     out = {'le_m': MAP_LE_M.tolist(), 'qr_w': MAP_QR_W.tolist(), 'duration_s': args.duration, 'maps': maps,
            'deployment_in_range': ok.tolist(), 'deployment_in_range_points': region,
            'passive_in_range_points': [{'le_m': float(MAP_LE_M[i]), 'qr_w': float(MAP_QR_W[j])}
-                                       for i, j in zip(*np.nonzero(passive_ok))]}
+                                       for i, j in zip(*np.nonzero(passive_ok))],
+           'in_range_counts': {m: int(v.sum()) for m, v in in_range.items()},
+           'thermostat_minus_passive_max_k': float(np.max(np.asarray(maps['thermostat']['t_max_c'])
+                                                          - np.asarray(maps['passive']['t_max_c']))),
+           'thermostat_minus_deployment_max_k': float(np.max(np.asarray(maps['thermostat']['t_max_c'])
+                                                             - np.asarray(maps['deployment']['t_max_c'])))}
     if args.plot:
         from deprover_sim.thermal.plots import plot_map
         plot_map(MAP_LE_M, MAP_QR_W, maps, args.t_min_c, args.t_max_c, args.plot)
@@ -203,7 +207,10 @@ def cmd_map(args: argparse.Namespace) -> int:
              f'(# in range, . not)', '  L_E \\ Q_R ' + ' '.join(f'{q:4.0f}' for q in MAP_QR_W)]
     lines += [f'  {MAP_LE_M[i]:8.2f}   ' + ' '.join('   #' if ok[i, j] else '   .' for j in range(len(MAP_QR_W)))
               for i in range(len(MAP_LE_M))]
-    lines.append(f'  {len(region)} of {ok.size} designs in range (deployment); {len(out["passive_in_range_points"])} (passive)')
+    counts = out['in_range_counts']
+    lines.append(f'  {len(region)} of {ok.size} designs in range (deployment); {counts["passive"]} (passive); '
+                 f'{counts["thermostat"]} (thermostat, never more than '
+                 f'{max(0.0, out["thermostat_minus_deployment_max_k"]):.2f} K above the paper law)')
     _emit(out, args.json, lines)
     return 0
 

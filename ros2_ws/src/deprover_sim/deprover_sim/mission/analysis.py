@@ -290,7 +290,7 @@ def analyze(path: Path) -> dict:
     severities = Counter(_severity_name(m.severity) for _, m in rec.events)
     return {
         'sim_time_s': (t[-1] - t[0]) / NS_PER_S,
-        'hops_commanded': len(hops),
+        'hops_commanded': sum(1 for h in hops if not h.get('thermal')),   # the controller's own are not commanded
         'hops_completed': len(done),
         'distance_travelled_m': truth[-1].com_x_m - truth[0].com_x_m,
         'hops': hops,
@@ -397,7 +397,9 @@ def plot(path: Path, out_dir: Path) -> list[str]:
 
 def format_summary(s: dict) -> str:
     """The human-readable mission summary."""
-    lines = [f"hops completed        {s['hops_completed']} of {s['hops_commanded']} commanded",
+    thermal = s.get('thermal_hops', 0)
+    lines = [f"hops completed        {s['hops_completed']} of {s['hops_commanded']} commanded"
+             + (f" + {thermal} thermal" if thermal else ''),
              f"distance travelled    {s['distance_travelled_m']:.3f} m in {s['sim_time_s']:.1f} s of sim time"]
     for h in s['hops']:
         if not h.get('lifted_off'):

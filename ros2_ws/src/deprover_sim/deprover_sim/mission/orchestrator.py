@@ -141,6 +141,9 @@ def _validate(cfg: MissionConfig, path) -> None:
         raise UsageError(f'mission file {path}: schedule has {len(cfg.schedule)} goals, allowed at most {MAX_HOP_GOALS}')
     for k, item in enumerate(cfg.schedule):
         _check_schedule_item(k, item, path)
+    if cfg.passive and cfg.compare_passive:
+        raise UsageError(f'mission file {path}: "passive" and "compare_passive" cannot both be true '
+                         f'(compare_passive runs the passive rover after the active one)')
     _check_nodes_configurable(cfg, path)
 
 
@@ -184,19 +187,32 @@ def _check_nodes_configurable(cfg: 'MissionConfig', path) -> None:
 
 def controller_thresholds_deg(cfg: 'MissionConfig') -> dict[str, float]:
     """theta_th1_deg / theta_th2_deg of the plant's thermal model (its L_E, Q_R, surface, sun) at
-    the controller's temperature limit: the thresholds are derived, not typed in."""
+    the controller's temperature limit, and the radiator model the thermostat uses (radiator_*):
+    derived, not typed in."""
     from deprover_control.controller import ControllerConfig
     from deprover_control.motor_control import MotorModel
     from deprover_control.params import from_values
     from deprover_control.rover import RoverDescription
     from deprover_sim.plant_core import PlantParams
-    from deprover_sim.thermal.model import thresholds
+    from deprover_sim.thermal.model import radiator_model, thresholds
     plant = {**yaml_params('plant'), **with_shared('plant', cfg.node_overrides.get('plant'), cfg.shared())}
     ctl = {**yaml_params('thermal_controller'), **cfg.node_overrides.get('thermal_controller', {})}
     thermal = from_values(PlantParams, plant).plant_config(from_values(RoverDescription, plant),
                                                            from_values(MotorModel, plant)).thermal
-    th1, th2 = thresholds(thermal, from_values(ControllerConfig, ctl).temp_max_k)
-    return {'theta_th1_deg': math.degrees(float(th1)), 'theta_th2_deg': math.degrees(float(th2))}
+    controller = from_values(ControllerConfig, ctl)
+    th1, th2 = thresholds(thermal, controller.temp_max_k)
+    m = radiator_model(thermal)
+    out = {'radiator_sun_w': float(m.sun_w), 'radiator_sun_x': float(m.sun_x), 'radiator_sun_z': float(m.sun_z),
+           'radiator_ground_w': float(m.ground_w), 'radiator_emission_w_per_k4': float(m.emission_w_per_k4)}
+    if 0.0 < th1 < math.pi < th2 < 2.0 * math.pi:
+        out.update({'theta_th1_deg': math.degrees(float(th1)), 'theta_th2_deg': math.degrees(float(th2))})
+    elif controller.policy == 'paper' and 'theta_th1_deg' not in ctl:
+        what = ('too hot at every attitude (the open face is above temp_max even facing space)' if th1 == 0.0
+                else 'never too hot at any attitude')
+        raise UsageError(f'the thermal design (L_E {thermal.radiator_side_m:g} m, Q_R {thermal.internal_heat_w:g} W) '
+                         f'is {what}: the paper law has no thresholds for it; use node_overrides.thermal_controller.'
+                         f'policy: thermostat, or set theta_th1_deg / theta_th2_deg')
+    return out
 
 
 class Stop(Exception):
@@ -368,12 +384,35 @@ class Mission:
             if self.traverse:
                 summary['plots'].append(traverse_plot(self.bag, self.out / 'plots' / 'traverse.png',
                                                       self.cfg.target_x_m, TARGET_TOLERANCE_M))
+            code = self._thermal_verdict(code, summary)
+            (self.out / 'summary.json').write_text(json.dumps(summary, indent=2, default=float))
             if self.cfg.compare_passive and not self.cfg.passive:
                 code = self._compare_passive(code, summary)
-            (self.out / 'summary.json').write_text(json.dumps(summary, indent=2, default=float))
+                (self.out / 'summary.json').write_text(json.dumps(summary, indent=2, default=float))
             self.say(format_summary(summary))
             self.say(f'[mission] bag {self.bag}, plots {self.out / "plots"}, summary {self.out / "summary.json"}')
         return code, summary
+
+    def _thermal_verdict(self, code: int, summary: dict) -> int:
+        """An active rover that left its temperature range, or a thermal hop that failed (no
+        lift-off, landed open), fails the mission (exit 1, the reason in end_reason); the passive
+        rover is expected to overheat (that is the comparison)."""
+        if self.cfg.passive:
+            return code
+        why = []
+        if summary.get('time_above_max_s', 0) > 0 or summary.get('time_below_min_s', 0) > 0:
+            why.append(f"temperature left the range ({summary['temperature_min_c']:.1f} .. "
+                       f"{summary['temperature_max_c']:.1f} degC: {summary['time_above_max_s']:.0f} s above, "
+                       f"{summary['time_below_min_s']:.0f} s below)")
+        for h in summary.get('hops', []):
+            if h.get('thermal') and (not h.get('lifted_off') or h.get('landed_closed') is False):
+                why.append(f"thermal hop {h['hop']} failed ({'no lift-off' if not h.get('lifted_off') else 'landed open'})")
+        if not why:
+            return code
+        summary['end_reason'] = f"{summary['end_reason']}; " + '; '.join(why)
+        summary['exit_code'] = code or 1
+        self.say(f"[mission] {'; '.join(why)}")
+        return code or 1
 
     def _compare_passive(self, code: int, summary: dict) -> int:
         """The same scenario with the passive rover (into <out>/passive): its temperature figures
@@ -385,14 +424,28 @@ class Mission:
             return code
         self.say('[mission] the same scenario with the passive rover (radiator always exposed, no law)')
         cfg = replace(self.cfg, passive=True, compare_passive=False)
-        p_code, p_summary = Mission(cfg, self.out / 'passive', printer=self.say).run()
+        try:
+            p_code, p_summary = Mission(cfg, self.out / 'passive', printer=self.say).run()
+        except (UsageError, OSError) as err:
+            p_code, p_summary = 1, None
+            self.say(f'[mission] the passive run could not run: {err}')
+        if p_code == 130:                     # Ctrl-C during the passive run: the mission was interrupted
+            summary['end_reason'] = f"{summary['end_reason']}; the passive run was interrupted"
+            summary['exit_code'] = 130
+            if p_summary is not None:
+                summary['passive'] = passive_figures(p_summary)
+            return 130
         if p_summary is None:
             summary['passive'] = None
             summary['end_reason'] = f"{summary['end_reason']}; the passive run recorded nothing (exit {p_code})"
             summary['exit_code'] = code or 1
             return code or 1
         summary['passive'] = passive_figures(p_summary)
-        summary['plots'].append(compare_plot(self.bag, self.out / 'passive' / 'bag', self.out / 'plots' / 'thermal_compare.png'))
+        try:
+            summary['plots'].append(compare_plot(self.bag, self.out / 'passive' / 'bag',
+                                                 self.out / 'plots' / 'thermal_compare.png'))
+        except Exception as err:  # noqa: BLE001  (a plot must not lose the summaries)
+            self.say(f'[mission] no side-by-side plot: {type(err).__name__}: {err}')
         if p_code != 0:
             summary['end_reason'] = f"{summary['end_reason']}; the passive run failed: {p_summary.get('end_reason')}"
             code = code or 1

@@ -23,13 +23,15 @@ from typing import Literal
 
 import numpy as np
 
-from deprover_control.thermal_law import LawConfig, decide, initial_decision, switch_distance
+from deprover_control.thermal_law import (LawConfig, ThermostatConfig, decide, initial_decision, switch_distance,
+                                          thermostat_decide)
 from deprover_control.units import ZERO_C_K
 from deprover_sim.errors import ParameterError
 from deprover_sim.thermal.model import (ThermalParams, absorbed_heat_antiderivative_fn, absorbed_heat_fn,
-                                        step_temperature, thresholds)
+                                        radiator_model, step_temperature, thresholds)
 
-Model = Literal['passive', 'deployment']
+Model = Literal['passive', 'deployment', 'thermostat']
+THERMOSTAT_SAMPLE_RAD = math.radians(2.0)   # the thermostat's decision sampled this finely along each step's arc
 DEFAULT_DT_S = 2.0
 DEFAULT_DURATION_S = 3 * 3600.0
 SWEEP_LE_M = np.linspace(0.1, 0.5, 5)      # Fig. 5(a)/6(a): L_E^2 = 0.1^2 .. 0.5^2 m^2 at Q_R = 4 W
@@ -75,11 +77,18 @@ def law_config_for(p: ThermalParams, hysteresis_rad: float = math.radians(3.0),
                      cold_release_k=p.temp_min_k + cold_release_margin_k)
 
 
+def thermostat_config_for(p: ThermalParams, hysteresis_k: float = 0.3, cold_guard_margin_k: float = 10.0,
+                          cold_release_margin_k: float = 15.0) -> ThermostatConfig:
+    """The thermostat with the radiator model of `p` and the paper law's cold guard."""
+    return ThermostatConfig(radiator_model(p), hysteresis_k, p.temp_min_k + cold_guard_margin_k,
+                            p.temp_min_k + cold_release_margin_k)
+
+
 def run_history(p: ThermalParams, model: Model, duration_s: float = DEFAULT_DURATION_S,
                 dt_s: float = DEFAULT_DT_S, law: LawConfig | None = None, theta0_rad: float = 0.0) -> ThermalRun:
     """Integrate the tumbling rover's temperature over `duration_s` (see the module docstring)."""
-    if model not in ('passive', 'deployment'):
-        raise ParameterError(f"model = {model!r} is not one of 'passive', 'deployment'")
+    if model not in ('passive', 'deployment', 'thermostat'):
+        raise ParameterError(f"model = {model!r} is not one of 'passive', 'deployment', 'thermostat'")
     if not (math.isfinite(duration_s) and 0 < duration_s <= 30 * 86400):
         raise ParameterError(f'duration = {duration_s!r} s is outside the allowed range (0, 2.592e6]')
     if not (math.isfinite(dt_s) and 0 < dt_s <= 60):
@@ -111,11 +120,34 @@ def run_history(p: ThermalParams, model: Model, duration_s: float = DEFAULT_DURA
     if model == 'deployment':
         is_open, cold = initial_decision(law, np.full(grid, theta0_rad), T)
         is_open, cold = np.asarray(is_open), np.asarray(cold)
+    if model == 'thermostat':
+        stat = thermostat_config_for(p)
+        m = max(1, int(math.ceil(abs(omega) * dt_s / THERMOSTAT_SAMPLE_RAD)))
+        sub = (np.arange(m) + 0.5) / m                   # midpoints of m equal parts of each step's arc
+        is_open = np.ones(grid, dtype=bool)              # as the paper law starts: open if it helps
+        cold = np.zeros(grid, dtype=bool)
     for i in range(n):
         a = theta[i]
         if model == 'passive':
             f = np.ones(grid)
             lo, hi = np.full(grid, a), np.full(grid, a + omega * dt_s)
+        elif model == 'thermostat':
+            # the decision at each part's midpoint attitude with this step's starting temperature
+            # (the temperature changes by < 0.1 K in a step): open fraction and mean absorbed heat
+            angles = (a + omega * dt_s * sub).reshape((m,) + (1,) * len(grid))
+            opened, cold = thermostat_decide(stat, is_open, cold, angles, T)
+            opened = np.broadcast_to(opened, (m, *grid))
+            cold = np.asarray(cold).reshape((-1, *grid))[0] if np.ndim(cold) > len(grid) else np.asarray(cold)
+            q_sub = np.broadcast_to(stat.model.absorbed_w(angles), (m, *grid))
+            f = opened.mean(axis=0)
+            q = np.where(f > 0, (q_sub * opened).sum(axis=0) / np.maximum(opened.sum(axis=0), 1), q_sub[0])
+            is_open = opened[-1]
+            T, emitted = step_temperature(p, T, q, f, dt_s)
+            e_abs += f * q * dt_s
+            e_emit += emitted
+            temp[i + 1] = T
+            frac[i] = f
+            continue
         else:
             is_open, cold = decide(law, is_open, cold, a, T)
             is_open, cold = np.asarray(is_open), np.asarray(cold)
@@ -142,7 +174,7 @@ def run_history(p: ThermalParams, model: Model, duration_s: float = DEFAULT_DURA
     stored = p.heat_capacity_j_per_k * (temp[-1] - temp[0])
     scale = np.maximum(np.maximum(np.abs(e_abs), np.abs(e_emit)), np.abs(e_int) + 1e-300)
     closure = float(np.max(np.abs(stored - (e_abs + e_int - e_emit)) / scale))
-    th = (law.theta_th1_rad, law.theta_th2_rad) if law is not None else (None, None)
+    th = (law.theta_th1_rad, law.theta_th2_rad) if law is not None and model == 'deployment' else (None, None)
     return ThermalRun(t_s=t, temp_k=temp, open_fraction=frac, theta_r_rad=theta, thresholds_rad=th,
                       energy={'absorbed_j': e_abs, 'internal_j': e_int, 'emitted_j': e_emit,
                               'stored_j': stored, 'closure_rel_error': closure})

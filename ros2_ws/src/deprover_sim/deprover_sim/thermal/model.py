@@ -162,6 +162,18 @@ def absorbed_heat_fn(p: ThermalParams):
     return absorbed
 
 
+def radiator_model(p: ThermalParams):
+    """The open radiator as the thermostat knows it (thermal_law.RadiatorModel): the same
+    absorbed heat as `absorbed_heat_fn` and the emission e sigma A (arrays for a design grid)."""
+    from deprover_control.thermal_law import RadiatorModel
+    sx, _, sz = p.sun_vector
+    a = p.area_m2
+    c_ground = 0.5 * a * (p.osr_absorptivity * p.albedo * p.solar_flux_w_m2 * max(0.0, math.sin(p.sun_elevation_rad))
+                          + p.osr_emissivity * p.ground_emissivity * STEFAN_BOLTZMANN * p.ground_temp_k ** 4)
+    return RadiatorModel(sun_w=a * p.osr_absorptivity * p.solar_flux_w_m2, sun_x=sx, sun_z=sz,
+                         ground_w=c_ground, emission_w_per_k4=p.emission_w_per_k4)
+
+
 def absorbed_heat_antiderivative_fn(p: ThermalParams):
     """F with dF/dtheta = `absorbed_heat_w`(theta) [W rad], in closed form: the mean absorbed
     heat over an attitude interval is (F(b) - F(a)) / (b - a), exact across the sun terminator."""

@@ -41,9 +41,10 @@ def plot_histories(t_s: np.ndarray, temps_c: list[np.ndarray], labels: list[str]
 
 
 def plot_map(le: np.ndarray, qr: np.ndarray, maps: dict, t_min_c: float, t_max_c: float, path: str) -> None:
-    """Max and min temperature over the (L_E, Q_R) grid for both models, region in range."""
-    fig, axes = plt.subplots(2, 2, figsize=(10, 8), sharex=True, sharey=True)
-    for row, model in enumerate(('passive', 'deployment')):
+    """Max and min temperature over the (L_E, Q_R) grid for each model, region in range."""
+    models = [m for m in ('passive', 'deployment', 'thermostat') if m in maps]
+    fig, axes = plt.subplots(len(models), 2, figsize=(10, 4 * len(models)), sharex=True, sharey=True, squeeze=False)
+    for row, model in enumerate(models):
         for col, key in enumerate(('t_max_c', 't_min_c')):
             ax = axes[row][col]
             z = np.asarray(maps[model][key])
