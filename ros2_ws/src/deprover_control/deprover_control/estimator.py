@@ -169,7 +169,7 @@ class AttitudeEstimatorCore:
             self.rate = rate
         if sun is not None and sun[1]:
             if _finite(sun[0]):
-                self._update_sun(sun[0])
+                self._update_sun(sun[0], stamp_ns / NS_PER_S)
             else:
                 self.rejected += 1
         if hinge is not None:
@@ -208,8 +208,8 @@ class AttitudeEstimatorCore:
         self.x[0] = (self.x[0] + rate * dt) % TWO_PI
         self.p = f @ self.p @ f.T + q
 
-    def _update_sun(self, beta_rad: float) -> None:
-        z = (self.cfg.sun_angle_world_rad - beta_rad) % TWO_PI
+    def _update_sun(self, beta_rad: float, t_s: float) -> None:
+        z = (self.cfg.rover.sun_angle_world_at(t_s) - beta_rad) % TWO_PI
         innov = wrap_pi(z - self.x[0])
         s = self.p[0, 0] + self.cfg.sun_noise_std_rad ** 2
         if not self.aligned and innov * innov > 9.0 * s:

@@ -50,6 +50,13 @@ class RoverDescription:
     sun_elevation_rad: float = spec(60.0, 'sun elevation above the horizon (Table 1 lambda)', edge=DEG,
                                     lo=-90.0, hi=90.0)
     sun_azimuth_rad: float = spec(85.0, 'sun azimuth from +X toward +Y (Table 1 psi)', edge=DEG)
+    # an asteroid day (beyond the paper): with a rotation period the sun follows local solar
+    # time at the site (equinox, +X east, +Y north); 0 keeps the paper's fixed sun above
+    rotation_period_s: float = spec(0.0, 'rotation period of the small body (0: the paper\'s fixed sun; Ryugu '
+                                         '7.63 h = 27468 s)', 's', lo=0.0, hi=1e7)
+    site_latitude_rad: float = spec(0.0, 'latitude of the site (asteroid day)', edge=DEG, lo=-90.0, hi=90.0)
+    local_time_start_h: float = spec(8.0, 'local solar time at t = 0 (asteroid day; 12: noon)', 'h', lo=0.0, hi=24.0,
+                                     hi_open=True)
     sun_rate_hz: float = spec(10.0, 'sun-sensor sample rate: a sample at each tick whose interval holds a '
                                     'multiple of its period (deprover_control.ticks.sample_due)', 'Hz',
                               lo=0.0, hi=1000.0, lo_open=True)
@@ -105,6 +112,27 @@ class RoverDescription:
         """Direction of the sun projected on the X-Z plane, from +X toward +Z [rad]."""
         sx, _, sz = self.sun_vector
         return math.atan2(sz, sx)
+
+    @property
+    def rotating(self) -> bool:
+        return self.rotation_period_s > 0.0
+
+    def sun_at(self, t_s: float) -> tuple[float, float]:
+        """(elevation, azimuth from +X toward +Y) of the sun at sim time t [rad]: the fixed sun,
+        or on a rotating body the equinox sun at the site's local solar time (hour angle
+        H = 2 pi (h - 12) / 24): direction (E, N, U) = (-sin H, -sin(lat) cos H, cos(lat) cos H)."""
+        if not self.rotating:
+            return self.sun_elevation_rad, self.sun_azimuth_rad
+        hour = (self.local_time_start_h + 24.0 * t_s / self.rotation_period_s) % 24.0
+        h = 2.0 * math.pi * (hour - 12.0) / 24.0
+        lat = self.site_latitude_rad
+        e, n, u = -math.sin(h), -math.sin(lat) * math.cos(h), math.cos(lat) * math.cos(h)
+        return math.asin(max(-1.0, min(1.0, u))), math.atan2(n, e)
+
+    def sun_angle_world_at(self, t_s: float) -> float:
+        """`sun_angle_world_rad` at sim time t (the sun above or below the horizon) [rad]."""
+        el, az = self.sun_at(t_s)
+        return math.atan2(math.sin(el), math.cos(el) * math.cos(az))
 
     @property
     def lid_on_ground_rad(self) -> float:

@@ -39,6 +39,7 @@ from deprover_sim.hop.dynamics import ContactDynamics
 from deprover_sim.hop.multibody import N_CORNERS, TwoBodyModel
 from deprover_sim.hop.simulation import (REST_SPEED_MPS, REST_SPIN_RADPS, SETTLED_RADPS, initial_state, rigid_touchdown_dt,
                                          rigid_state)
+from deprover_sim.thermal.day import SurfaceDay
 from deprover_sim.thermal.model import ThermalParams, absorbed_heat_w, exposure_from_hinge, step_temperature
 
 CONTACT_SWITCH_M = 1e-6   # a corner closes its switch within 1 um of the ground
@@ -74,6 +75,7 @@ class PlantConfig:
     encoder: SensorNoise        # rad; rate noise std 0.1 std / dt [rad/s]
     thermometer: SensorNoise    # K
     rtol: float = 1e-6
+    day: 'SurfaceDay | None' = None     # a rotating body: the sun and the surface follow local time
 
     def __post_init__(self) -> None:
         if self.drive not in ('current', 'voltage'):
@@ -96,11 +98,14 @@ class PlantParams:
     internal_heat_w: float = spec(_TABLE1.internal_heat_w, 'internal heat Q_R', 'W', lo=0.0, name='qr_w')
     heat_capacity_j_per_k: float = spec(_TABLE1.heat_capacity_j_per_k, 'heat capacity C of the rover', 'J/K',
                                         lo=0.0, lo_open=True)
-    ground_temp_k: float = spec(celsius(_TABLE1.ground_temp_k), 'temperature of the asteroid surface', edge=DEGC,
+    ground_temp_k: float = spec(celsius(_TABLE1.ground_temp_k), 'temperature of the asteroid surface (asteroid day: under the overhead sun)', edge=DEGC,
                                 lo=-273.15, lo_open=True, name='surface_temp_c')
     initial_temp_k: float = spec(celsius(_TABLE1.initial_temp_k), 'initial temperature of the rover', edge=DEGC,
                                  lo=-273.15, lo_open=True, name='initial_temp_c')
     passive: bool = spec(False, 'the passive rover: radiator always exposed (no lid)')
+    surface_night_k: float = spec(-70.0, 'asteroid day: surface temperature at night (the day curve\'s floor; its '
+                                         'peak under the overhead sun is ground_temp)', edge=DEGC, lo=-273.15,
+                                  lo_open=True)
     seed: int = spec(1, 'seed of the sensor noise', lo=0)
     gyro_noise_std: float = spec(1e-4, 'gyro white noise', 'rad/s', lo=0.0)
     gyro_bias: float = spec(2e-4, 'gyro constant bias', 'rad/s')
@@ -125,7 +130,8 @@ class PlantParams:
             thermal=thermal, passive=self.passive, seed=self.seed,
             gyro=SensorNoise(self.gyro_noise_std, self.gyro_bias),
             accel=SensorNoise(self.accel_noise_std, self.accel_bias), sun=SensorNoise(self.sun_noise_std_rad),
-            encoder=SensorNoise(self.encoder_noise_std), thermometer=SensorNoise(self.temperature_noise_std))
+            encoder=SensorNoise(self.encoder_noise_std), thermometer=SensorNoise(self.temperature_noise_std),
+            day=SurfaceDay(rover, self.ground_temp_k, self.surface_night_k) if rover.rotating else None)
 
 
 def dc_motor(m: MotorModel) -> DCMotor:
@@ -296,7 +302,7 @@ class PlantCore:
         dt = t - self._th_t
         if dt <= 0.0:
             return
-        p = self.cfg.thermal
+        p = self.environment(0.5 * (self._th_t + t))
         phi_mid = 0.5 * (self._th_phi + float(y[5]))
         hinge_mid = 0.5 * (self._th_hinge + float(y[5] - y[2]))
         exposure = 1.0 if self.cfg.passive else float(exposure_from_hinge(hinge_mid))
@@ -367,11 +373,20 @@ class PlantCore:
         return (self._noisy(tr.body_b[5], self.cfg.gyro),
                 (self._noisy(bx, self.cfg.accel), self._noisy(bz, self.cfg.accel)))
 
+    def environment(self, t_s: float) -> ThermalParams:
+        """The thermal environment at sim time t: fixed (the paper), or the asteroid day's."""
+        return self.cfg.thermal if self.cfg.day is None else self.cfg.day.thermal_at(self.cfg.thermal, t_s)
+
     def sun_sensor(self) -> tuple[float, float, bool]:
         """Sun angle in B's frame (X-Z) [rad], irradiance [W/m^2], visible."""
-        visible = self.cfg.thermal.sun_elevation_rad > 0
-        angle = (self.sun_angle_world - self.truth.body_b[2]) % (2 * math.pi)
-        return (self._noisy(angle, self.cfg.sun) % (2 * math.pi), self.sun_irradiance if visible else 0.0, visible)
+        if self.cfg.day is None:
+            visible, world, irradiance = self.cfg.thermal.sun_elevation_rad > 0, self.sun_angle_world, self.sun_irradiance
+        else:
+            p = self.environment(self.t_s)
+            sx, _, sz = p.sun_vector
+            visible, world, irradiance = p.sun_elevation_rad > 0, math.atan2(sz, sx), p.solar_flux_w_m2 * math.hypot(sx, sz)
+        angle = (world - self.truth.body_b[2]) % (2 * math.pi)
+        return (self._noisy(angle, self.cfg.sun) % (2 * math.pi), irradiance if visible else 0.0, visible)
 
     def encoder(self, dt_s: float) -> tuple[float, float, float]:
         """Hinge angle [rad], rate [rad/s], motor torque [N m]."""

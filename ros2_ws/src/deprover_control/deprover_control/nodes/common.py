@@ -150,6 +150,11 @@ class Health:
         status = DiagnosticStatus(level=self.level, name=self.node.get_name(), message=self.message,
                                   hardware_id='deprover')
         values = {**self.values, **(self.values_fn() if self.values_fn is not None else {})}
+        # the inputs whose publishers this node's readers have not matched yet: a supervisor
+        # starts the lockstep ticks only when every node reports none (a message sent before
+        # the reader matched its writer is lost, a volatile tick input with it)
+        values['unmatched_inputs'] = ','.join(sorted({sub.topic_name for sub in self.node.subscriptions
+                                                      if sub.get_publisher_count() == 0}))
         status.values = [KeyValue(key='heartbeat', value=str(self.counter))] + [
             KeyValue(key=k, value=v) for k, v in values.items()]
         arr = DiagnosticArray(status=[status])

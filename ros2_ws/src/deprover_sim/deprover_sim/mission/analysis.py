@@ -77,9 +77,9 @@ def _hop_starts(rec: Recording) -> list[int]:
     return starts
 
 
-def plant_thermal_params(bag: Path):
-    """The run's thermal model (ThermalParams): the plant's parameters from <out>/params.yaml
-    beside the bag (the run's record: rover, thermal design, environment), else the defaults."""
+def plant_world(bag: Path):
+    """The run's world (plant_core.PlantConfig: rover, thermal design, environment, day) from
+    <out>/params.yaml beside the bag (the run's record), else the defaults."""
     import yaml
 
     from deprover_control.motor_control import MotorModel
@@ -100,19 +100,26 @@ def plant_thermal_params(bag: Path):
             return from_values(cls, {k: v for k, v in values.items() if k in parameter_names(cls)})
         except Exception:       # noqa: BLE001  (a damaged record: the defaults)
             return cls()
-    return build(PlantParams).plant_config(build(RoverDescription), build(MotorModel)).thermal
+    return build(PlantParams).plant_config(build(RoverDescription), build(MotorModel))
 
 
-def thermal_consistency_k(rec: Recording, params) -> float | None:
+def plant_thermal_params(bag: Path):
+    """The run's thermal model (ThermalParams) at t = 0 (`plant_world`)."""
+    return plant_world(bag).thermal
+
+
+def thermal_consistency_k(rec: Recording, params, day=None) -> float | None:
     """Largest difference between the recorded temperature and the standalone thermal model fed
-    the recorded attitude and exposure (thermal.history.replay_recorded) [K]."""
+    the recorded attitude and exposure (thermal.history.replay_recorded) [K]; `day`: the
+    environment follows the asteroid day."""
     from deprover_sim.thermal.history import replay_recorded
     truth = [m for _, m in rec.truth]
     if len(truth) < 2:
         return None
     t = [_stamp(m) / NS_PER_S for m in truth]
+    env = None if day is None else (lambda t_s: day.thermal_at(params, t_s))
     model = replay_recorded(params, t, [m.attitude_rad for m in truth], [m.radiator_exposure for m in truth],
-                            truth[0].temperature_k)
+                            truth[0].temperature_k, environment=env)
     return float(max(abs(a - m.temperature_k) for a, m in zip(model, truth)))
 
 
@@ -284,7 +291,8 @@ def analyze(path: Path) -> dict:
     temp_min_k, temp_max_k = rec.temperature_limits_k()
     above = sum(d for d, k in zip(dt, temps[1:]) if k > temp_max_k)
     below = sum(d for d, k in zip(dt, temps[1:]) if k < temp_min_k)
-    thermal = plant_thermal_params(path)
+    world = plant_world(path)
+    thermal = world.thermal
     hops = _hops(rec, (thermal.heat_capacity_j_per_k, thermal.internal_heat_w))
     done = [h for h in hops if h.get('flight_time_s') is not None]
     severities = Counter(_severity_name(m.severity) for _, m in rec.events)
@@ -304,7 +312,7 @@ def analyze(path: Path) -> dict:
         'temperature_max_c': celsius(max(temps)),
         'time_above_max_s': above,
         'time_below_min_s': below,
-        'thermal_model_max_diff_k': thermal_consistency_k(rec, thermal),
+        'thermal_model_max_diff_k': thermal_consistency_k(rec, thermal, world.day),
         'time_in_state_s': _state_times(rec, t[-1]),
         'events_by_severity': dict(sorted(severities.items())),
         'controller_to_motor_latency': _latency(rec),

@@ -40,6 +40,7 @@ class LiveLink:
         self.beats: dict[str, float] = {}
         self._state: ControllerState | None = None
         self.plant: dict[str, str] = {}            # the plant's last heartbeat values
+        self.values: dict[str, dict[str, str]] = {}   # every node's last heartbeat values
         self.plant_beats = 0
         self.sim_end_s: float | None = None        # from the plant's SIMULATION_END event
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, COMMAND_QOS)
@@ -55,6 +56,7 @@ class LiveLink:
         now = time.monotonic()
         for st in msg.status:
             self.beats[st.name] = now
+            self.values[st.name] = {kv.key: kv.value for kv in st.values}
             if st.name == 'plant':
                 self.plant = {kv.key: kv.value for kv in st.values}
                 self.plant_beats += 1
@@ -84,6 +86,10 @@ class LiveLink:
             out.append('topic matching (/motor/pwm, /imu)')
         if self._state is None:
             out.append('thermal_controller (/controller/state)')
+        for name in names:
+            unmatched = self.values.get(name, {}).get('unmatched_inputs', '')
+            if unmatched:
+                out.append(f'{name}: no publisher matched yet on {unmatched}')
         return out
 
     def stale_heartbeats(self, timeout_s: float) -> list[str]:

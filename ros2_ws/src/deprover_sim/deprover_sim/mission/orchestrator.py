@@ -197,8 +197,10 @@ def controller_thresholds_deg(cfg: 'MissionConfig') -> dict[str, float]:
     from deprover_sim.thermal.model import radiator_model, thresholds
     plant = {**yaml_params('plant'), **with_shared('plant', cfg.node_overrides.get('plant'), cfg.shared())}
     ctl = {**yaml_params('thermal_controller'), **cfg.node_overrides.get('thermal_controller', {})}
-    thermal = from_values(PlantParams, plant).plant_config(from_values(RoverDescription, plant),
-                                                           from_values(MotorModel, plant)).thermal
+    world = from_values(PlantParams, plant).plant_config(from_values(RoverDescription, plant),
+                                                         from_values(MotorModel, plant))
+    # on a rotating body: the hottest hour (local noon), the case the thresholds must hold in
+    thermal = world.thermal if world.day is None else world.day.hottest(world.thermal)
     controller = from_values(ControllerConfig, ctl)
     th1, th2 = thresholds(thermal, controller.temp_max_k)
     m = radiator_model(thermal)
@@ -381,6 +383,9 @@ class Mission:
                 summary.update({'exit_code': code, 'end_reason': why})
                 self.say(f'[mission] {why}')
             summary['plots'] = plot(self.bag, self.out / 'plots')
+            from deprover_sim.mission.day_plot import day_plot, run_day
+            if run_day(self.bag) is not None:
+                summary['plots'].append(day_plot(self.bag, self.out / 'plots' / 'asteroid_day.png'))
             if self.traverse:
                 summary['plots'].append(traverse_plot(self.bag, self.out / 'plots' / 'traverse.png',
                                                       self.cfg.target_x_m, TARGET_TOLERANCE_M))

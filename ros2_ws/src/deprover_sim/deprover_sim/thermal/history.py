@@ -181,12 +181,13 @@ def run_history(p: ThermalParams, model: Model, duration_s: float = DEFAULT_DURA
 
 
 def replay_recorded(p: ThermalParams, t_s, attitude_rad, exposure, temp0_k: float,
-                    max_step_s: float = 1.0) -> np.ndarray:
+                    max_step_s: float = 1.0, environment=None) -> np.ndarray:
     """The standalone model fed a recorded history: the temperature at each sample time [K].
 
     Between samples the attitude (unwrapped) and the exposure are taken linear in time and the
     temperature advances in RK4 steps of at most max_step_s at their midpoints; the mission's
-    recorded temperature checks against it (the consistency test of the thermal mission)."""
+    recorded temperature checks against it (the consistency test of the thermal mission).
+    `environment(t)`, if given, is the ThermalParams at time t (an asteroid day)."""
     t = np.asarray(t_s, dtype=float)
     att = np.unwrap(np.asarray(attitude_rad, dtype=float))
     x = np.asarray(exposure, dtype=float)
@@ -201,6 +202,11 @@ def replay_recorded(p: ThermalParams, t_s, attitude_rad, exposure, temp0_k: floa
             f = (k + 0.5) / n
             theta = att[i - 1] + f * (att[i] - att[i - 1])
             xk = x[i - 1] + f * (x[i] - x[i - 1])
-            temp, _ = step_temperature(p, temp, float(absorbed(theta)), xk, span / n)
+            if environment is None:
+                q = float(absorbed(theta))
+            else:
+                pk = environment(t[i - 1] + f * span)
+                q = float(absorbed_heat_fn(pk)(theta))
+            temp, _ = step_temperature(p, temp, q, xk, span / n)
         out[i] = temp
     return out

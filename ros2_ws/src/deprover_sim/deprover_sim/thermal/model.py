@@ -120,6 +120,11 @@ class ThermalParams:
         return (math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el))
 
 
+def _daylight(p: ThermalParams) -> float:
+    """1 with the sun above the horizon, 0 below it (the body itself hides the sun at night)."""
+    return 1.0 if p.sun_elevation_rad > 0.0 else 0.0
+
+
 def radiator_normal(theta_r_rad):
     """Outward normal of B1 in world (x, z) for attitude theta_R."""
     return -np.sin(theta_r_rad), np.cos(theta_r_rad)
@@ -142,7 +147,7 @@ def absorbed_heat_w(p: ThermalParams, theta_r_rad):
     nx, nz = radiator_normal(theta_r_rad)
     cos_inc = nx * sx + nz * sz
     fg = ground_view_factor(theta_r_rad)
-    direct = p.osr_absorptivity * p.solar_flux_w_m2 * np.maximum(0.0, cos_inc)
+    direct = _daylight(p) * p.osr_absorptivity * p.solar_flux_w_m2 * np.maximum(0.0, cos_inc)
     albedo = p.osr_absorptivity * p.albedo * p.solar_flux_w_m2 * max(0.0, math.sin(p.sun_elevation_rad)) * fg
     infrared = p.osr_emissivity * p.ground_emissivity * STEFAN_BOLTZMANN * p.ground_temp_k ** 4 * fg
     return p.area_m2 * (direct + albedo + infrared)
@@ -152,7 +157,7 @@ def absorbed_heat_fn(p: ThermalParams):
     """`absorbed_heat_w` with its coefficients computed once: a function of theta_R only."""
     sx, _, sz = p.sun_vector
     a = p.area_m2
-    c_dir = a * p.osr_absorptivity * p.solar_flux_w_m2
+    c_dir = _daylight(p) * a * p.osr_absorptivity * p.solar_flux_w_m2
     c_ground = 0.5 * a * (p.osr_absorptivity * p.albedo * p.solar_flux_w_m2 * max(0.0, math.sin(p.sun_elevation_rad))
                           + p.osr_emissivity * p.ground_emissivity * STEFAN_BOLTZMANN * p.ground_temp_k ** 4)
 
@@ -170,7 +175,7 @@ def radiator_model(p: ThermalParams):
     a = p.area_m2
     c_ground = 0.5 * a * (p.osr_absorptivity * p.albedo * p.solar_flux_w_m2 * max(0.0, math.sin(p.sun_elevation_rad))
                           + p.osr_emissivity * p.ground_emissivity * STEFAN_BOLTZMANN * p.ground_temp_k ** 4)
-    return RadiatorModel(sun_w=a * p.osr_absorptivity * p.solar_flux_w_m2, sun_x=sx, sun_z=sz,
+    return RadiatorModel(sun_w=_daylight(p) * a * p.osr_absorptivity * p.solar_flux_w_m2, sun_x=sx, sun_z=sz,
                          ground_w=c_ground, emission_w_per_k4=p.emission_w_per_k4)
 
 
@@ -179,7 +184,7 @@ def absorbed_heat_antiderivative_fn(p: ThermalParams):
     heat over an attitude interval is (F(b) - F(a)) / (b - a), exact across the sun terminator."""
     sx, _, sz = p.sun_vector
     a = p.area_m2
-    c_dir = a * p.osr_absorptivity * p.solar_flux_w_m2
+    c_dir = _daylight(p) * a * p.osr_absorptivity * p.solar_flux_w_m2
     c_ground = 0.5 * a * (p.osr_absorptivity * p.albedo * p.solar_flux_w_m2 * max(0.0, math.sin(p.sun_elevation_rad))
                           + p.osr_emissivity * p.ground_emissivity * STEFAN_BOLTZMANN * p.ground_temp_k ** 4)
     amp = math.hypot(sx, sz)          # sz cos - sx sin = amp cos(theta + phase)
@@ -201,7 +206,7 @@ def heat_terms_w(p: ThermalParams, theta_r_rad) -> dict[str, np.ndarray]:
     fg = ground_view_factor(theta_r_rad)
     a = p.area_m2
     return {
-        'sun_w': a * p.osr_absorptivity * p.solar_flux_w_m2 * np.maximum(0.0, nx * sx + nz * sz),
+        'sun_w': _daylight(p) * a * p.osr_absorptivity * p.solar_flux_w_m2 * np.maximum(0.0, nx * sx + nz * sz),
         'albedo_w': a * p.osr_absorptivity * p.albedo * p.solar_flux_w_m2 * max(0.0, math.sin(p.sun_elevation_rad)) * fg,
         'surface_ir_w': a * p.osr_emissivity * p.ground_emissivity * STEFAN_BOLTZMANN * p.ground_temp_k ** 4 * fg,
     }
