@@ -242,6 +242,12 @@ def traverse_plot(path: Path, out_file: Path, target_x_m: float, tolerance_m: fl
     ax.set_title(f'Traverse to x = {target_x_m:g} m: hops (manoeuvre, resting face before)')
     ax.legend(fontsize=7, loc='lower left')
     ax.grid(alpha=0.3)
+    return save_figure(fig, out_file)
+
+
+def save_figure(fig, out_file: Path) -> str:
+    """Lay out, write (folders made) and close a figure; its path."""
+    import matplotlib.pyplot as plt
     fig.tight_layout()
     out_file = Path(out_file)
     out_file.parent.mkdir(parents=True, exist_ok=True)

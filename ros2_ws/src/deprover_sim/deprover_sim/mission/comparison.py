@@ -27,7 +27,7 @@ def compare_plot(active_bag: Path, passive_bag: Path, out_file: Path) -> str:
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
-    from deprover_sim.mission.analysis import STATE_COLORS, _hops, _state_name, read_bag, state_spans
+    from deprover_sim.mission.analysis import STATE_COLORS, _hops, _state_name, read_bag, save_figure, state_spans
     runs = {}
     for name, bag in (('active', active_bag), ('passive', passive_bag)):
         rec = read_bag(Path(bag), topics=('/truth/rover_state', '/controller/state', '/events', '/attitude'))
@@ -60,9 +60,4 @@ def compare_plot(active_bag: Path, passive_bag: Path, out_file: Path) -> str:
     ax.set_title('The same scenario, active and passive rover (node system, lockstep)')
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc='upper center', bbox_to_anchor=(0.5, -0.14), ncol=3)
-    fig.tight_layout()
-    out_file = Path(out_file)
-    out_file.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out_file, dpi=110)
-    plt.close(fig)
-    return str(out_file)
+    return save_figure(fig, out_file)

@@ -20,7 +20,7 @@ def day_plot(bag: Path, out_file: Path) -> str:
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
-    from deprover_sim.mission.analysis import STATE_COLORS, _hops, _state_name, read_bag, state_spans
+    from deprover_sim.mission.analysis import STATE_COLORS, _hops, _state_name, read_bag, save_figure, state_spans
     day = run_day(bag)
     rec = read_bag(Path(bag), topics=('/truth/rover_state', '/controller/state', '/events', '/attitude'))
     truth = [m for _, m in rec.truth]
@@ -60,9 +60,4 @@ def day_plot(bag: Path, out_file: Path) -> str:
     ax_sun.set_ylabel('sun elevation [deg]')
     ax_sun.set_xlabel('sim time [h]')
     ax_sun.grid(alpha=0.3)
-    fig.tight_layout()
-    out_file = Path(out_file)
-    out_file.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out_file, dpi=110)
-    plt.close(fig)
-    return str(out_file)
+    return save_figure(fig, out_file)
