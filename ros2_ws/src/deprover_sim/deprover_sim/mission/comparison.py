@@ -21,6 +21,16 @@ def passive_figures(summary: dict) -> dict:
     return {k: summary.get(k) for k in PASSIVE_KEYS}
 
 
+def _policy(bag: Path) -> str:
+    """The thermal controller's policy in the run's params.yaml ('paper' if not recorded)."""
+    import yaml
+    try:
+        doc = yaml.safe_load((Path(bag).parent / 'params.yaml').read_text()) or {}
+        return str(doc['thermal_controller']['ros__parameters'].get('policy', 'paper'))
+    except (OSError, KeyError, TypeError, yaml.YAMLError):
+        return 'paper'
+
+
 def compare_plot(active_bag: Path, passive_bag: Path, out_file: Path) -> str:
     """Temperature vs time of both runs, limits, active states shaded, hops marked; the PNG path."""
     import matplotlib
@@ -41,7 +51,9 @@ def compare_plot(active_bag: Path, passive_bag: Path, out_file: Path) -> str:
         label = None if st in seen else f'active: {_state_name(st)}'
         seen.add(st)
         ax.axvspan(t0 / 3600.0, t1 / 3600.0, color=STATE_COLORS.get(st, 'w'), alpha=0.45, lw=0, label=label)
-    styles = {'active': ('k', 'active rover (deployment law + rest cooling + thermal hops)'),
+    policy = _policy(active_bag)
+    styles = {'active': ('k', f'active rover ({"thermostat" if policy == "thermostat" else "paper law"} in flight '
+                              f'+ rest cooling + thermal hops)'),
               'passive': ('tab:red', 'passive rover (radiator always exposed)')}
     for name, (rec, t_h, temps, hops) in runs.items():
         color, label = styles[name]

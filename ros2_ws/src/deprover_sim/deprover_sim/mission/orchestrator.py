@@ -394,6 +394,8 @@ class Mission:
             if self.cfg.compare_passive and not self.cfg.passive:
                 code = self._compare_passive(code, summary)
                 (self.out / 'summary.json').write_text(json.dumps(summary, indent=2, default=float))
+            if self.cfg.passive or self.cfg.compare_passive:
+                self.say(f"[mission] summary of the {'passive' if self.cfg.passive else 'active'} rover:")
             self.say(format_summary(summary))
             self.say(f'[mission] bag {self.bag}, plots {self.out / "plots"}, summary {self.out / "summary.json"}')
         return code, summary
@@ -533,7 +535,7 @@ class Mission:
         ok, why = link.queue_hops(goals, cfg.name)
         if not ok:
             raise Stop(1, f'scheduling: {why}')
-        self.say(f'[mission] {len(goals)} hop goal(s) queued: ' + ', '.join(
+        self.say(f'[mission] {len(goals)} hop goal(s) queued' + (': ' if goals else '') + ', '.join(
             f'at {g.start_time_s:g} s' if g.start == HopStart.AT_TIME else 'when settled' for g in goals))
         link.start()
         self.ticking_since = time.monotonic()
