@@ -103,11 +103,6 @@ def plant_world(bag: Path):
     return build(PlantParams).plant_config(build(RoverDescription), build(MotorModel))
 
 
-def plant_thermal_params(bag: Path):
-    """The run's thermal model (ThermalParams) at t = 0 (`plant_world`)."""
-    return plant_world(bag).thermal
-
-
 def thermal_consistency_k(rec: Recording, params, day=None) -> float | None:
     """Largest difference between the recorded temperature and the standalone thermal model fed
     the recorded attitude and exposure (thermal.history.replay_recorded) [K]; `day`: the
