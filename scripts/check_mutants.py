@@ -49,6 +49,7 @@ HOP_REF = 'tests/test_hop_reference.py'
 HOP_DYN = 'tests/test_hop_dynamics.py'
 TH = 'tests/test_thermal.py'
 TH_REF = 'tests/test_thermal_reference.py'
+TH_HIST = 'tests/test_thermal_history.py'
 C_CTL = 'tests/control/test_controller.py'
 C_MOT = 'tests/control/test_motor_driver.py'
 C_EST = 'tests/control/test_estimator.py'
@@ -194,13 +195,32 @@ MUTANTS: tuple[Mutant, ...] = (
            'stays_closed_band = in_band(theta_r_rad, cfg.theta_th1_rad, cfg.theta_th2_rad)',
            k(TH, C_CTL, expr='hysteresis or chatter'), 'reopens at the threshold itself'),
     Mutant('thermal_law_cold_release_at_guard', CTL + 'thermal_law.py',
-           'cold = np.where(cold_hold, temp_k < cfg.cold_release_k, temp_k < cfg.cold_guard_k)',
-           'cold = np.where(cold_hold, temp_k < cfg.cold_guard_k, temp_k < cfg.cold_guard_k)',
+           'return np.where(cold_hold, temp_k < cfg.cold_release_k, temp_k < cfg.cold_guard_k)',
+           'return np.where(cold_hold, temp_k < cfg.cold_guard_k, temp_k < cfg.cold_guard_k)',
            k(TH, C_CTL, expr='cold_guard'), 'cold guard without its release margin'),
     Mutant('thermal_law_switch_distance_no_hysteresis', CTL + 'thermal_law.py',
            'np.where(fwd, cfg.theta_th2_rad + h, cfg.theta_th1_rad - h))',
            'np.where(fwd, cfg.theta_th2_rad, cfg.theta_th1_rad - h))',
-           k(TH_REF, expr='history'), 'history integrator reopens the lid early'),
+           k(TH, expr='switch_distance'), 'history integrator reopens the lid early'),
+    Mutant('thermal_law_wide_band_wraps', CTL + 'thermal_law.py',
+           '+ 2.0 * cfg.hysteresis_rad\n                                     >= TWO_PI)',
+           '+ 2.0 * cfg.hysteresis_rad\n                                     > 4 * TWO_PI)',
+           (TH_HIST,), 'a closed lid reopens inside a band that covers the turn'),
+    # ---------------------------------------------------------------- history integrator
+    Mutant('history_closed_arc_without_hysteresis', SIM + 'thermal/history.py',
+           'np.where(self.law.closed_band_empty, 0.0, arc_offset(th2, th1) + h))',
+           'np.where(self.law.closed_band_empty, 0.0, arc_offset(th2, th1)))',
+           (TH_HIST, TH_REF), 'the periodic schedule reopens at Th2, not Th2 + h'),
+    Mutant('history_unsynced_syncs_at_once', SIM + 'thermal/history.py',
+           'self.unsynced = u & (d > turn)', 'self.unsynced = u & False',
+           (TH_HIST,), 'the first switch after the start or a cold release is skipped'),
+    Mutant('history_released_state_from_open', SIM + 'thermal/history.py',
+           's = np.asarray(attitude_open(self.law, np.zeros(self.st.n_cells, dtype=bool), a), dtype=bool)',
+           's = np.asarray(attitude_open(self.law, np.ones(self.st.n_cells, dtype=bool), a), dtype=bool)',
+           (TH_HIST,), 'a lid released by the cold guard forgets it was closed'),
+    Mutant('history_thermostat_without_hysteresis', SIM + 'thermal/history.py',
+           'bound = np.where(self.is_open, t2 * t2, c2 * c2)', 'bound = t2 * t2',
+           (TH_HIST,), 'the thermostat opens without its temperature margin'),
     # ---------------------------------------------------------------- thermal controller
     Mutant('controller_escape_strict', CTL + 'controller.py',
            'if predicted >= c.escape_velocity_mps:', 'if predicted > c.escape_velocity_mps:',

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from deprover_control.thermal_law import LawConfig, decide, initial_decision
+from deprover_control.thermal_law import LawConfig, decide, initial_decision, switch_distance
 from deprover_sim.thermal.history import SWEEP_LE_M, SWEEP_QR_W, law_config_for, run_history
 from deprover_sim.thermal.model import (ThermalParams, absorbed_heat_antiderivative_fn, absorbed_heat_w,
                                         equilibrium_temp_k, exposure_from_hinge, thresholds)
@@ -273,3 +273,29 @@ def test_the_thermostat_opens_only_where_opening_cools():
         assert np.array_equal(opened, net < 0.0), temp_c
     cold, hold = thermostat_decide(cfg, True, False, 0.0, P.temp_min_k + 9.0)
     assert (cold, hold) == (False, True), 'the cold guard closes it'
+
+
+@pytest.mark.parametrize('direction', [1.0, -1.0])
+@pytest.mark.parametrize('is_open', [True, False])
+def test_switch_distance_is_where_stepping_the_law_first_changes(direction, is_open):
+    # closed turning forward it reopens at Th2 + h, back at Th1 - h; open it closes at Th1 / Th2
+    cfg = LawConfig(math.radians(70), math.radians(290), hysteresis_rad=math.radians(3))
+    start = math.radians(180.0 if not is_open else 0.0)
+    d = switch_distance(cfg, is_open, start, direction)
+    step = math.radians(0.01)
+    state, cold, k = is_open, False, 0
+    while state == is_open:
+        k += 1
+        state, cold = decide(cfg, state, cold, start + direction * k * step, 300.0)
+    assert (k - 1) * step <= d < k * step + 1e-12
+    want = {(True, 1.0): 70.0, (True, -1.0): 70.0, (False, 1.0): 113.0, (False, -1.0): 113.0}[(is_open, direction)]
+    assert math.degrees(d) == pytest.approx(want, abs=1e-9)
+
+
+def test_a_band_whose_hysteresis_covers_the_turn_never_reopens():
+    # Th1 = 1 deg, Th2 = 359 deg, h = 3 deg: the wider band (-2, 362) deg is the whole turn
+    cfg = LawConfig(math.radians(1), math.radians(359), hysteresis_rad=math.radians(3))
+    for deg in (0.0, 0.5, 90.0, 180.0, 358.0, 359.5):
+        assert decide(cfg, False, False, math.radians(deg), 300.0)[0] is False, deg
+    assert switch_distance(cfg, False, 0.0, 1.0) == math.inf
+    assert decide(cfg, True, False, math.radians(0.5), 300.0)[0] is True, 'open stays open outside the band'

@@ -6,7 +6,8 @@ radiator B1 faces the hot surface), open (theta_AB = 180 deg) otherwise (B1 face
 What a flight engineer adds (the paper does not):
 * Hysteresis on the attitude: open -> closed as soon as theta_R enters (Th1, Th2); closed ->
   open only once theta_R has left the wider band (Th1 - h, Th2 + h). The lid never opens inside
-  the hot band, and estimator noise at a threshold cannot make it chatter.
+  the hot band, and estimator noise at a threshold cannot make it chatter. Where the wider band
+  covers the whole turn (the open arc is narrower than 2 h), a closed lid stays closed.
 * Cold protection: below `cold_guard_k` (default 10 K above the -30 degC limit) the lid is held
   closed, keeping the internal heat Q_R in (closed: dT/dt = Q_R / C >= 0), until the temperature
   is back above `cold_release_k`. So the law can never freeze the rover.
@@ -73,13 +74,30 @@ class LawConfig:
         return (arc_offset(self.theta_th2_rad, self.theta_th1_rad) == 0.0) & ~self.closed_band_full
 
 
+def wide_band_full(cfg: LawConfig):
+    """True where the band a closed lid must leave, (Th1 - h, Th2 + h), is the whole turn."""
+    return ~cfg.closed_band_empty & (arc_offset(cfg.theta_th2_rad, cfg.theta_th1_rad) + 2.0 * cfg.hysteresis_rad
+                                     >= TWO_PI)
+
+
+def cold_hold_next(cfg: LawConfig, cold_hold, temp_k):
+    """The cold guard: on below cold_guard_k, off again only above cold_release_k [K]."""
+    return np.where(cold_hold, temp_k < cfg.cold_release_k, temp_k < cfg.cold_guard_k)
+
+
+def attitude_open(cfg: LawConfig, was_open, theta_r_rad):
+    """The attitude part of the law: open at theta_R [rad], given whether it was open (eq. (1)-(2)
+    with the hysteresis; no cold guard)."""
+    h = cfg.hysteresis_rad
+    stays_closed_band = in_band(theta_r_rad, cfg.theta_th1_rad - h, cfg.theta_th2_rad + h) | wide_band_full(cfg)
+    hot = np.where(was_open, in_band(theta_r_rad, cfg.theta_th1_rad, cfg.theta_th2_rad), stays_closed_band)
+    return ~cfg.closed_band_full & (~hot | cfg.closed_band_empty)
+
+
 def decide(cfg: LawConfig, was_open, cold_hold, theta_r_rad, temp_k):
     """Next (open, cold_hold) for attitude theta_R [rad] and temperature [K], given the last."""
-    cold = np.where(cold_hold, temp_k < cfg.cold_release_k, temp_k < cfg.cold_guard_k)
-    h = cfg.hysteresis_rad
-    stays_closed_band = in_band(theta_r_rad, cfg.theta_th1_rad - h, cfg.theta_th2_rad + h)
-    hot = np.where(was_open, in_band(theta_r_rad, cfg.theta_th1_rad, cfg.theta_th2_rad), stays_closed_band)
-    is_open = ~cold & ~cfg.closed_band_full & (~hot | cfg.closed_band_empty)
+    cold = cold_hold_next(cfg, cold_hold, temp_k)
+    is_open = ~cold & attitude_open(cfg, was_open, theta_r_rad)
     if np.ndim(is_open) == 0:
         return bool(is_open), bool(cold)
     return is_open, cold
@@ -94,7 +112,7 @@ def initial_decision(cfg: LawConfig, theta_r_rad, temp_k):
 def switch_distance(cfg: LawConfig, is_open, theta_r_rad, direction):
     """Rotation [rad, >= 0] until the attitude part of the law changes its decision, turning
     in `direction` (+1 counter-clockwise, -1 clockwise) at constant temperature; inf where it
-    never changes (closed band empty or full)."""
+    never changes (closed band empty or full, or closed with the wider band the whole turn)."""
     h = cfg.hysteresis_rad
     fwd = direction > 0
     # open: the next entry into (Th1, Th2): at Th1 turning forward, at Th2 turning back
@@ -102,7 +120,8 @@ def switch_distance(cfg: LawConfig, is_open, theta_r_rad, direction):
     target = np.where(is_open, np.where(fwd, cfg.theta_th1_rad, cfg.theta_th2_rad),
                       np.where(fwd, cfg.theta_th2_rad + h, cfg.theta_th1_rad - h))
     dist = np.where(fwd, arc_offset(target, theta_r_rad), arc_offset(theta_r_rad, target))
-    return np.where(cfg.closed_band_empty | cfg.closed_band_full, np.inf, dist)
+    never = cfg.closed_band_empty | cfg.closed_band_full | (~np.asarray(is_open, dtype=bool) & wide_band_full(cfg))
+    return np.where(never, np.inf, dist)
 
 
 # ---------------------------------------------------------------- the thermostat (beyond the paper)

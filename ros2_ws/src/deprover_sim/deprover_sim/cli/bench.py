@@ -47,14 +47,13 @@ def bench_hop(repeat: int) -> dict:
 
 
 def bench_thermal(repeat: int) -> dict:
-    from deprover_sim.thermal.history import MAP_LE_M, MAP_QR_W, run_history
+    from deprover_sim.thermal.history import MAP_LE_M, MAP_QR_W, MODELS, run_histories, run_history
     from deprover_sim.thermal.model import ThermalParams
     p = ThermalParams()
     passive_s, _ = _best_of(lambda: run_history(p, 'passive'), repeat)
     deploy_s, _ = _best_of(lambda: run_history(p, 'deployment'), repeat)
     grid = p.with_(radiator_side_m=MAP_LE_M[:, None], internal_heat_w=MAP_QR_W[None, :])
-    map_s, _ = _best_of(lambda: [run_history(grid, m) for m in ('passive', 'deployment', 'thermostat')],
-                        max(1, repeat // 2))
+    map_s, _ = _best_of(lambda: run_histories(grid, MODELS), max(1, repeat // 2))
     return {'thermal_history_wall_s': max(passive_s, deploy_s), 'thermal_history_passive_wall_s': passive_s,
             'thermal_history_deployment_wall_s': deploy_s, 'thermal_map_wall_s': map_s,
             'thermal_map_designs': int(MAP_LE_M.size * MAP_QR_W.size)}

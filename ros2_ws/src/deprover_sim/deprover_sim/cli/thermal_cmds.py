@@ -12,7 +12,7 @@ import numpy as np
 from deprover_control.units import ZERO_C_K
 from deprover_sim.errors import ParameterError, UsageError
 
-from deprover_sim.thermal.history import MAP_LE_M, MAP_QR_W, SWEEP_LE_M, SWEEP_QR_W  # noqa: E402
+from deprover_sim.thermal.history import MAP_LE_M, MAP_QR_W, MAX_STEPS, SWEEP_LE_M, SWEEP_QR_W  # noqa: E402
 
 # field of ThermalParams -> the command-line flag that sets it (for error messages)
 FLAGS = {'radiator_side_m': '--le', 'internal_heat_w': '--qr', 'ground_temp_k': '--surface-temp-c',
@@ -65,6 +65,10 @@ def _check_duration(args: argparse.Namespace) -> None:
         raise UsageError(f'--duration = {args.duration!r} s is outside the allowed range (0, 2592000]')
     if not (math.isfinite(args.dt) and 0 < args.dt <= 60):
         raise UsageError(f'--dt = {args.dt!r} s is outside the allowed range (0, 60]')
+    steps = math.ceil(args.duration / args.dt)
+    if steps > MAX_STEPS:
+        raise UsageError(f'--dt = {args.dt!r} s gives {steps} steps over --duration {args.duration:g} s; at most '
+                         f'{MAX_STEPS} (--dt >= {args.duration / MAX_STEPS:.3g} s)')
 
 
 def _scalar(v):
@@ -180,12 +184,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_map(args: argparse.Namespace) -> int:
-    from deprover_sim.thermal.history import run_history
+    from deprover_sim.thermal.history import MODELS, run_histories
     _check_duration(args)
     params = thermal_params(args, radiator_side_m=MAP_LE_M[:, None], internal_heat_w=MAP_QR_W[None, :])
     maps, in_range = {}, {}
-    for model in ('passive', 'deployment', 'thermostat'):
-        figs = run_history(params, model, args.duration, args.dt).figures(params)
+    for model, run in run_histories(params, MODELS, args.duration, args.dt).items():
+        figs = run.figures(params)
         maps[model] = {k: np.asarray(figs[k]).tolist() for k in ('t_max_c', 't_min_c', 'open_fraction')}
         in_range[model] = (np.asarray(figs['t_max_c']) <= args.t_max_c) & (np.asarray(figs['t_min_c']) >= args.t_min_c)
     ok, passive_ok = in_range['deployment'], in_range['passive']

@@ -6,31 +6,45 @@ switching law of `deprover_control.thermal_law` (eq. (1)-(2) + hysteresis + cold
 with the lid moving instantly (the paper's idealisation; the node system moves it for real).
 
 Integration, per step of dt (default 2 s = 60 deg of tumble):
-* the law's decision at the step start and the exact attitude at which it next switches give
-  the open fraction f of the step (the attitude is linear in time, so this is exact);
-* the absorbed heat is averaged over the open part exactly (closed-form antiderivative, also
-  across the sun terminator);
+* the open fraction f of the step and the heat absorbed over its open part are exact: the
+  attitude is linear in time, the law's switch attitudes are known, and the absorbed heat has a
+  closed-form antiderivative (also across the sun terminator). After its first switch the law
+  repeats every turn (closed on (Th1, Th2 + h) turning forward, (Th1 - h, Th2) turning back), so
+  the inputs of every step come from cumulative closed-arc integrals in one vectorised pass; a
+  step may hold any number of switches. Until its first switch (at the start and after each
+  release of the cold guard) the law holds its state and the step is assembled from the switch
+  distance;
+* the thermostat decides at attitudes sampled every <= 2 deg along the step with the step's
+  starting temperature; opening cools where the face's absorbed heat per unit emission g(theta)
+  is below T^4, so the samples sorted by g and their running sums give its open fraction and
+  heat in one search per step;
 * the temperature advances by RK4 with those inputs held; the emitted energy of the RK4 update
   is accumulated, so the energy balance C (T_end - T_0) = E_absorbed + E_internal - E_emitted
   closes to rounding.
-Vectorised: L_E and Q_R may be arrays, and a whole design grid runs in one pass.
+Vectorised: L_E and Q_R may be arrays, a whole design grid runs in one pass, and
+`run_histories` runs several models side by side in the same pass (one step loop for all).
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 from typing import Literal
 
 import numpy as np
 
-from deprover_control.thermal_law import (LawConfig, ThermostatConfig, decide, initial_decision, switch_distance,
-                                          thermostat_decide)
+from deprover_control.thermal_law import (TWO_PI, LawConfig, ThermostatConfig, arc_offset, attitude_open,
+                                          cold_hold_next, switch_distance, wide_band_full)
 from deprover_control.units import ZERO_C_K
 from deprover_sim.errors import ParameterError
 from deprover_sim.thermal.model import (ThermalParams, absorbed_heat_antiderivative_fn, absorbed_heat_fn,
                                         radiator_model, step_temperature, thresholds)
 
 Model = Literal['passive', 'deployment', 'thermostat']
+MODELS: tuple[Model, ...] = ('passive', 'deployment', 'thermostat')
+MAX_STEPS = 2_000_000                       # steps of one history (30 days at dt >= 1.3 s)
+MAX_HISTORY_CELLS = 400_000_000             # steps x designs x models kept (two float64 arrays)
+SNAP_FRACTION = 1e-9                        # open fractions this close to 0 or 1 are 0 or 1 (rounding)
+CHUNK_STEPS = 1024                          # steps whose inputs are prepared at once
 THERMOSTAT_SAMPLE_RAD = math.radians(2.0)   # the thermostat's decision sampled this finely along each step's arc
 DEFAULT_DT_S = 2.0
 DEFAULT_DURATION_S = 3 * 3600.0
@@ -84,101 +98,374 @@ def thermostat_config_for(p: ThermalParams, hysteresis_k: float = 0.3, cold_guar
                             p.temp_min_k + cold_release_margin_k)
 
 
+def _flat(value, grid: tuple, n_cells: int):
+    """A parameter as a flat (n_cells,) float array of the design grid."""
+    return np.broadcast_to(np.asarray(value, dtype=float), grid).reshape(n_cells).copy()
+
+
+def _flat_params(p: ThermalParams, grid: tuple, n_cells: int) -> ThermalParams:
+    """`p` with every array parameter flattened to (n_cells,): one axis of designs inside."""
+    arrays = {f.name: _flat(getattr(p, f.name), grid, n_cells) for f in fields(p) if np.ndim(getattr(p, f.name))}
+    arrays.setdefault('radiator_side_m', _flat(p.radiator_side_m, grid, n_cells))
+    return replace(p, **arrays)
+
+
+def _flat_law(law: LawConfig, grid: tuple, n_cells: int) -> LawConfig:
+    return replace(law, **{f.name: _flat(getattr(law, f.name), grid, n_cells) for f in fields(law)})
+
+
+@dataclass(frozen=True)
+class _Setting:
+    """What every model's inputs depend on: flat parameters, the tumble and the step."""
+
+    p: ThermalParams          # array parameters flat, (n_cells,)
+    n_cells: int
+    omega_radps: float
+    dt_s: float
+    theta0_rad: float
+
+    @property
+    def turn_rad(self) -> float:
+        """Rotation in one step [rad, >= 0]."""
+        return abs(self.omega_radps) * self.dt_s
+
+    @property
+    def direction(self) -> float:
+        return 1.0 if self.omega_radps >= 0 else -1.0
+
+
+def _col(x: np.ndarray) -> np.ndarray:
+    """Per-step attitudes (k,) as a column against the designs (k, 1)."""
+    return np.asarray(x, dtype=float)[:, None]
+
+
+def _mean_absorbed(antider, absorbed, theta: np.ndarray):
+    """Mean absorbed heat over the arcs between consecutive attitudes theta (k + 1,) (exact): (k, cells).
+    F is non-decreasing (the absorbed heat is >= 0), so the arc's integral is |F(b) - F(a)|."""
+    col = _col(theta)
+    span = np.abs(np.diff(col, axis=0))
+    wide = span > 1e-12
+    integral = np.abs(np.diff(antider(col), axis=0))
+    return np.where(wide, integral / np.where(wide, span, 1.0), absorbed(col[:-1]))
+
+
+class _ColdGuard:
+    """The cold guard of a law (`cold_hold_next`), skipped while every design is clearly warm."""
+
+    def __init__(self, cfg, n_cells: int, temp0_k) -> None:
+        self.cfg = cfg
+        self.guard_k = np.broadcast_to(np.asarray(cfg.cold_guard_k, dtype=float), (n_cells,))
+        self.cold = np.asarray(cold_hold_next(cfg, np.zeros(n_cells, dtype=bool), temp0_k), dtype=bool)
+        self.any = bool(self.cold.any())
+
+    def update(self, temp_k) -> np.ndarray | None:
+        """Advance the guard; the designs it released this step (None if none)."""
+        if not (self.any or (temp_k < self.guard_k).any()):
+            return None
+        was = self.cold
+        self.cold = np.asarray(cold_hold_next(self.cfg, was, temp_k), dtype=bool)
+        self.any = bool(self.cold.any())
+        released = was & ~self.cold
+        return released if released.any() else None
+
+
+class _Passive:
+    """Always open: f = 1 and the exact mean absorbed heat over each step's arc."""
+
+    dynamic = False
+
+    def __init__(self, st: _Setting, law: LawConfig | None, p_grid: ThermalParams) -> None:
+        self.st = st
+        self.antider = absorbed_heat_antiderivative_fn(st.p)
+        self.absorbed = absorbed_heat_fn(st.p)
+        self.thresholds = (None, None)
+
+    def inputs(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        k = theta.size - 1
+        q = np.broadcast_to(_mean_absorbed(self.antider, self.absorbed, theta), (k, self.st.n_cells))
+        return np.ones((k, self.st.n_cells)), q
+
+
+class _Deployment:
+    """The paper's law (`deprover_control.thermal_law`, hysteresis and cold guard included).
+
+    Synced designs follow the periodic schedule: turning forward the lid is closed on
+    (Th1, Th2 + h) each turn, turning back on (Th1 - h, Th2); the whole turn where the band or
+    the wider band is the whole turn, never where the band is empty. A design is unsynced from
+    the start or a release of the cold guard until its first switch, holding its state."""
+
+    dynamic = True
+
+    def __init__(self, st: _Setting, law: LawConfig | None, p_grid: ThermalParams) -> None:
+        law = law_config_for(p_grid) if law is None else law
+        self.thresholds = (law.theta_th1_rad, law.theta_th2_rad)
+        grid = np.broadcast(np.asarray(p_grid.radiator_side_m), np.asarray(p_grid.internal_heat_w),
+                            np.asarray(law.theta_th1_rad)).shape
+        if np.prod(grid, dtype=int) != st.n_cells:
+            raise ParameterError(f'the law\'s thresholds (shape {np.shape(law.theta_th1_rad)}) do not fit the design '
+                                 f'grid')
+        self.st, self.law = st, _flat_law(law, grid, st.n_cells)
+        self.antider = absorbed_heat_antiderivative_fn(st.p)
+        self.absorbed = absorbed_heat_fn(st.p)
+        th1, th2, h = self.law.theta_th1_rad, self.law.theta_th2_rad, self.law.hysteresis_rad
+        self.full = self.law.closed_band_full | wide_band_full(self.law)
+        self.closed_len = np.where(self.full, TWO_PI,
+                                   np.where(self.law.closed_band_empty, 0.0, arc_offset(th2, th1) + h))
+        self.closed_start = th1 if st.direction > 0 else th2 - self.closed_len
+        self.f_start = self.antider(self.closed_start)
+        self.closed_turn_j = self.antider(self.closed_start + self.closed_len) - self.f_start
+        self.static = st.turn_rad == 0.0
+        temp0 = np.broadcast_to(np.asarray(st.p.initial_temp_k, dtype=float), (st.n_cells,))
+        self.guard = _ColdGuard(self.law, st.n_cells, temp0)
+        self.state = np.asarray(attitude_open(self.law, np.ones(st.n_cells, dtype=bool), st.theta0_rad), dtype=bool)
+        self.unsynced = np.full(st.n_cells, True) if self.static else self.state != self._periodic_state(st.theta0_rad)
+
+    def _periodic_state(self, theta: float) -> np.ndarray:
+        off = np.mod(theta - self.closed_start, TWO_PI)
+        return ~(self.full | ((off > 0.0) & (off < self.closed_len)))
+
+    def _closed_upto(self, x):
+        """Closed measure [rad] and closed absorbed-heat integral [W rad] of the periodic schedule
+        from closed_start to x."""
+        rel = x - self.closed_start
+        turns = np.floor(rel / TWO_PI)
+        r = np.minimum(rel - TWO_PI * turns, self.closed_len)
+        return turns * self.closed_len + r, turns * self.closed_turn_j + self.antider(self.closed_start + r) - self.f_start
+
+    def _periodic_open(self, lo, hi):
+        """Open measure [rad] and open absorbed-heat integral [W rad] over [lo, hi]."""
+        m_lo, w_lo = self._closed_upto(lo)
+        m_hi, w_hi = self._closed_upto(hi)
+        return (np.maximum((hi - lo) - (m_hi - m_lo), 0.0),
+                np.maximum((self.antider(hi) - self.antider(lo)) - (w_hi - w_lo), 0.0))
+
+    def _fraction_and_heat(self, open_rad, open_j, lo):
+        turn = self.st.turn_rad
+        f = open_rad / turn
+        # the measures are differences of attitudes of up to ~1e4 rad: rounding ~1e-12 of a step
+        f = np.where(f < SNAP_FRACTION, 0.0, np.where(f > 1.0 - SNAP_FRACTION, 1.0, f))
+        q = np.where(open_rad > 1e-12 * turn, open_j / np.maximum(open_rad, 1e-300), self.absorbed(lo))
+        return f, q
+
+    def inputs(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        shape = (theta.size - 1, self.st.n_cells)
+        if self.static:
+            return np.zeros(shape), np.zeros(shape)          # every step is assembled in `step`
+        col = _col(theta)
+        closed_rad, closed_j = self._closed_upto(col)
+        # consecutive attitudes: the measures and integrals grow along the arc, so |difference|
+        open_rad = np.maximum(np.abs(np.diff(col, axis=0)) - np.abs(np.diff(closed_rad, axis=0)), 0.0)
+        open_j = np.maximum(np.abs(np.diff(self.antider(col), axis=0)) - np.abs(np.diff(closed_j, axis=0)), 0.0)
+        lo = np.minimum(col[:-1], col[1:])
+        f, q = self._fraction_and_heat(open_rad, open_j, lo)
+        return np.broadcast_to(f, shape), np.broadcast_to(q, shape)
+
+    def step(self, k: int, a: float, b: float, temp_k: np.ndarray, f: np.ndarray, q: np.ndarray) -> None:
+        """Correct step k's inputs (views f, q) for the cold guard and the unsynced designs."""
+        released = self.guard.update(temp_k)
+        if released is not None:
+            s = np.asarray(attitude_open(self.law, np.zeros(self.st.n_cells, dtype=bool), a), dtype=bool)
+            self.state = np.where(released, s, self.state)
+            self.unsynced = np.where(released, self.static | (s != self._periodic_state(a)), self.unsynced)
+        if self.unsynced.any():
+            self._unsynced_step(a, b, f, q)
+        if self.guard.any:
+            f[self.guard.cold] = 0.0
+
+    def _unsynced_step(self, a: float, b: float, f: np.ndarray, q: np.ndarray) -> None:
+        u = self.unsynced
+        if self.static:
+            f[u] = self.state[u]
+            q[u] = np.broadcast_to(self.absorbed(a), u.shape)[u]
+            return
+        turn, direction = self.st.turn_rad, self.st.direction
+        d = np.broadcast_to(switch_distance(self.law, self.state, a, direction), u.shape)
+        first = np.minimum(d, turn)
+        x = a + direction * first
+        later = d < turn
+        m_later, w_later = self._periodic_open(np.minimum(x, b), np.maximum(x, b))
+        open_rad = np.where(self.state, first, 0.0) + np.where(later, m_later, 0.0)
+        open_j = np.where(self.state, direction * (self.antider(x) - self.antider(a)), 0.0) + np.where(later, w_later, 0.0)
+        f_u, q_u = self._fraction_and_heat(open_rad, open_j, np.full(u.shape, a))
+        f[u], q[u] = f_u[u], q_u[u]
+        self.unsynced = u & (d > turn)
+
+
+class _Thermostat:
+    """Open wherever opening cools (`thermal_law.thermostat_decide`), decided at attitudes
+    sampled every <= THERMOSTAT_SAMPLE_RAD along each step with the step's starting temperature."""
+
+    dynamic = True
+
+    def __init__(self, st: _Setting, law: LawConfig | None, p_grid: ThermalParams) -> None:
+        self.st = st
+        self.thresholds = (None, None)
+        stat = thermostat_config_for(st.p)
+        model, n = stat.model, st.n_cells
+        self.k = np.broadcast_to(np.asarray(model.emission_w_per_k4, dtype=float), (n,))
+        self.alpha = np.broadcast_to(np.asarray(model.sun_w, dtype=float), (n,)) / self.k      # K^4
+        self.beta = np.broadcast_to(np.asarray(model.ground_w, dtype=float), (n,)) / self.k
+        self.uniform = bool(np.allclose(self.alpha, self.alpha[0], rtol=1e-12, atol=0.0)
+                            and np.allclose(self.beta, self.beta[0], rtol=1e-12, atol=0.0))
+        self.sun_x, self.sun_z = float(model.sun_x), float(model.sun_z)
+        self.samples = max(1, int(math.ceil(st.turn_rad / THERMOSTAT_SAMPLE_RAD)))
+        self.sub = (np.arange(self.samples) + 0.5) / self.samples    # midpoints of equal parts of each arc
+        self.hysteresis_k = stat.hysteresis_k
+        temp0 = np.broadcast_to(np.asarray(st.p.initial_temp_k, dtype=float), (n,))
+        self.guard = _ColdGuard(stat, n, temp0)
+        self.is_open = np.ones(n, dtype=bool)                       # as the paper law starts: open if it helps
+
+    def inputs(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        a = theta[:-1]
+        angles = _col(a) + (self.st.omega_radps * self.st.dt_s) * self.sub[None, :]
+        c, s = np.cos(angles), np.sin(angles)
+        self.u = np.maximum(0.0, self.sun_z * c - self.sun_x * s)      # (k, samples)
+        self.v = 1.0 - c
+        if self.uniform:
+            g = self.alpha[0] * self.u + self.beta[0] * self.v         # absorbed per emission [K^4]
+            self.g_sorted = np.sort(g, axis=1)
+            self.g_sums = np.concatenate([np.zeros((a.size, 1)), np.cumsum(self.g_sorted, axis=1)], axis=1)
+            self.g_last = g[:, -1]
+        shape = (a.size, self.st.n_cells)
+        return np.zeros(shape), np.zeros(shape)                        # every step is assembled in `step`
+
+    def step(self, k: int, a: float, b: float, temp_k: np.ndarray, f: np.ndarray, q: np.ndarray) -> None:
+        self.guard.update(temp_k)
+        t2 = temp_k * temp_k
+        cooler = np.maximum(temp_k - self.hysteresis_k, 0.0)
+        c2 = cooler * cooler
+        bound = np.where(self.is_open, t2 * t2, c2 * c2)               # opening cools where g < bound
+        if self.uniform:
+            count = np.searchsorted(self.g_sorted[k], bound)
+            f[:] = count / self.samples
+            q[:] = self.k * self.g_sums[k][count] / np.maximum(count, 1)
+            self.is_open = self.g_last[k] < bound
+        else:
+            g = self.alpha * self.u[k][:, None] + self.beta * self.v[k][:, None]     # (samples, n)
+            opened = g < bound
+            count = opened.sum(axis=0)
+            f[:] = count / self.samples
+            q[:] = self.k * (g * opened).sum(axis=0) / np.maximum(count, 1)
+            self.is_open = opened[-1]
+        if self.guard.any:
+            f[self.guard.cold] = 0.0
+            self.is_open = self.is_open & ~self.guard.cold
+
+
+def _stage(temp_k, h, q, e_prev, k):
+    """One RK4 stage: the emission k t^4 at t = T + h (q - e_prev)."""
+    t = q - e_prev
+    t *= h
+    t += temp_k
+    t *= t
+    t *= t
+    t *= k
+    return t
+
+
+_ENGINES = {'passive': _Passive, 'deployment': _Deployment, 'thermostat': _Thermostat}
+
+
 def run_history(p: ThermalParams, model: Model, duration_s: float = DEFAULT_DURATION_S,
                 dt_s: float = DEFAULT_DT_S, law: LawConfig | None = None, theta0_rad: float = 0.0) -> ThermalRun:
     """Integrate the tumbling rover's temperature over `duration_s` (see the module docstring)."""
-    if model not in ('passive', 'deployment', 'thermostat'):
-        raise ParameterError(f"model = {model!r} is not one of 'passive', 'deployment', 'thermostat'")
+    return run_histories(p, (model,), duration_s, dt_s, law, theta0_rad)[model]
+
+
+def _design_grid(p: ThermalParams) -> tuple:
+    return np.broadcast(*(np.asarray(getattr(p, f.name)) for f in fields(p))).shape
+
+
+def run_histories(p: ThermalParams, models=MODELS, duration_s: float = DEFAULT_DURATION_S,
+                  dt_s: float = DEFAULT_DT_S, law: LawConfig | None = None,
+                  theta0_rad: float = 0.0) -> dict[str, ThermalRun]:
+    """Several models of the same designs side by side, in one step loop: {model: ThermalRun}."""
+    models = tuple(models)
+    for m in models:
+        if m not in MODELS:
+            raise ParameterError(f"model = {m!r} is not one of 'passive', 'deployment', 'thermostat'")
+    if not models or len(set(models)) != len(models):
+        raise ParameterError(f'models = {models!r}: give each of {MODELS} at most once, at least one')
     if not (math.isfinite(duration_s) and 0 < duration_s <= 30 * 86400):
         raise ParameterError(f'duration = {duration_s!r} s is outside the allowed range (0, 2.592e6]')
     if not (math.isfinite(dt_s) and 0 < dt_s <= 60):
         raise ParameterError(f'dt = {dt_s!r} s is outside the allowed range (0, 60]')
-    omega = float(p.tumble_rate_radps)
-    grid = np.broadcast(np.asarray(p.radiator_side_m), np.asarray(p.internal_heat_w)).shape
-    if model == 'deployment' and law is None:
-        law = law_config_for(p)
-    if law is not None and omega != 0.0:
-        # at most one switch per step: the step turns less than the narrower arc of the law
-        band = np.mod(np.asarray(law.theta_th2_rad) - np.asarray(law.theta_th1_rad), 2 * math.pi)
-        arcs = np.concatenate([np.ravel(band[band > 0]), np.ravel(2 * math.pi - band[band > 0] - law.hysteresis_rad)])
-        if arcs.size:
-            dt_s = min(dt_s, 0.9 * float(arcs.min()) / abs(omega))
+    if not math.isfinite(theta0_rad):
+        raise ParameterError(f'theta0 = {theta0_rad!r} rad is not a finite number')
     n = int(math.ceil(duration_s / dt_s))
+    if n > MAX_STEPS:
+        raise ParameterError(f'dt = {dt_s!r} s gives {n} steps over {duration_s:g} s; at most {MAX_STEPS} '
+                             f'(dt >= {duration_s / MAX_STEPS:.3g} s)')
+    grid = _design_grid(p)
+    n_cells = int(np.prod(grid, dtype=int))
+    if n * n_cells * len(models) > MAX_HISTORY_CELLS:
+        raise ParameterError(f'{n} steps x {n_cells} designs x {len(models)} models is more history than kept '
+                             f'({MAX_HISTORY_CELLS:.3g}): a larger dt or a shorter duration')
     dt_s = duration_s / n
+    st = _Setting(_flat_params(p, grid, n_cells), n_cells, float(p.tumble_rate_radps), dt_s, float(theta0_rad))
+    engines = [_ENGINES[m](st, law, p) for m in models]
+    dynamic = [(j, e) for j, e in enumerate(engines) if e.dynamic]
     t = np.arange(n + 1) * dt_s
-    theta = theta0_rad + omega * t
-    temp = np.empty((n + 1, *grid))
-    frac = np.empty((n, *grid))
-    temp[0] = p.initial_temp_k
-    e_abs = np.zeros(grid)
-    e_emit = np.zeros(grid)
-    direction = 1.0 if omega >= 0 else -1.0
-    absorbed = absorbed_heat_fn(p)
-    antider = absorbed_heat_antiderivative_fn(p)
-    turn = abs(omega) * dt_s
-    T = np.full(grid, float(p.initial_temp_k))
-    if model == 'deployment':
-        is_open, cold = initial_decision(law, np.full(grid, theta0_rad), T)
-        is_open, cold = np.asarray(is_open), np.asarray(cold)
-    if model == 'thermostat':
-        stat = thermostat_config_for(p)
-        m = max(1, int(math.ceil(abs(omega) * dt_s / THERMOSTAT_SAMPLE_RAD)))
-        sub = (np.arange(m) + 0.5) / m                   # midpoints of m equal parts of each step's arc
-        is_open = np.ones(grid, dtype=bool)              # as the paper law starts: open if it helps
-        cold = np.zeros(grid, dtype=bool)
-    for i in range(n):
-        a = theta[i]
-        if model == 'passive':
-            f = np.ones(grid)
-            lo, hi = np.full(grid, a), np.full(grid, a + omega * dt_s)
-        elif model == 'thermostat':
-            # the decision at each part's midpoint attitude with this step's starting temperature
-            # (the temperature changes by < 0.1 K in a step): open fraction and mean absorbed heat
-            angles = (a + omega * dt_s * sub).reshape((m,) + (1,) * len(grid))
-            opened, cold = thermostat_decide(stat, is_open, cold, angles, T)
-            opened = np.broadcast_to(opened, (m, *grid))
-            cold = np.asarray(cold).reshape((-1, *grid))[0] if np.ndim(cold) > len(grid) else np.asarray(cold)
-            q_sub = np.broadcast_to(stat.model.absorbed_w(angles), (m, *grid))
-            f = opened.mean(axis=0)
-            q = np.where(f > 0, (q_sub * opened).sum(axis=0) / np.maximum(opened.sum(axis=0), 1), q_sub[0])
-            is_open = opened[-1]
-            T, emitted = step_temperature(p, T, q, f, dt_s)
-            e_abs += f * q * dt_s
+    theta = theta0_rad + st.omega_radps * t
+    shape = (len(models), n_cells)
+    temp = np.empty((n + 1, *shape))
+    frac = np.empty((n, *shape))
+    T = np.broadcast_to(np.asarray(st.p.initial_temp_k, dtype=float), shape).copy()
+    temp[0] = T
+    k = np.broadcast_to(np.asarray(st.p.emission_w_per_k4, dtype=float), (n_cells,))
+    q_r = np.broadcast_to(np.asarray(st.p.internal_heat_w, dtype=float), (n_cells,))
+    c = np.broadcast_to(np.asarray(st.p.heat_capacity_j_per_k, dtype=float), (n_cells,))
+    half, full, sixth = 0.5 * dt_s / c, dt_s / c, dt_s / 6.0
+    e_abs, e_emit = np.zeros(shape), np.zeros(shape)
+    samples = max(getattr(e, 'samples', 1) for e in engines)
+    chunk = max(1, min(CHUNK_STEPS, 4_000_000 // (samples * max(n_cells, 1))))
+    for i0 in range(0, n, chunk):
+        i1 = min(n, i0 + chunk)
+        a, b = theta[i0:i1], theta[i0 + 1:i1 + 1]
+        fk, qk = np.empty((i1 - i0, *shape)), np.empty((i1 - i0, *shape))
+        for j, engine in enumerate(engines):
+            fk[:, j], qk[:, j] = engine.inputs(theta[i0:i1 + 1])
+        for s in range(i1 - i0):
+            f, q = fk[s], qk[s]
+            for j, engine in dynamic:
+                engine.step(s, a[s], b[s], T[j], f[j], q[j])
+            # RK4 of C dT/dt = f (q - k T^4) + Q_R with f, q held over the step
+            kf = k * f
+            qq = f * q
+            qq += q_r
+            e1 = T * T
+            e1 *= e1
+            e1 *= kf
+            e2 = _stage(T, half, qq, e1, kf)
+            e3 = _stage(T, half, qq, e2, kf)
+            e4 = _stage(T, full, qq, e3, kf)
+            e2 += e3
+            e2 *= 2.0
+            e2 += e1
+            e2 += e4
+            emitted = e2
+            emitted *= sixth
+            qq *= dt_s
+            qq -= emitted
+            qq /= c
+            T = T + qq
             e_emit += emitted
-            temp[i + 1] = T
-            frac[i] = f
-            continue
-        else:
-            is_open, cold = decide(law, is_open, cold, a, T)
-            is_open, cold = np.asarray(is_open), np.asarray(cold)
-            d = np.where(cold, np.inf, switch_distance(law, is_open, a, direction))
-            switches = d < turn
-            ds = np.minimum(d, turn) * direction
-            # open part of the step: [a, a+ds] if open now and switching, [a+ds, b] if closed now
-            b = a + omega * dt_s
-            lo = np.where(is_open, a, np.where(switches, a + ds, b))
-            hi = np.where(is_open, np.where(switches, a + ds, b), np.where(switches, b, b))
-            f = np.abs(hi - lo) / max(turn, 1e-300) if turn > 0 else is_open.astype(float)
-        span = hi - lo
-        safe = np.abs(span) > 1e-12
-        q = np.where(safe, (antider(hi) - antider(lo)) / np.where(safe, span, 1.0), absorbed(lo))
-        T, emitted = step_temperature(p, T, q, f, dt_s)
-        e_abs += f * q * dt_s
-        e_emit += emitted
-        temp[i + 1] = T
-        frac[i] = f
-        if model == 'deployment':
-            # a switch inside the step: the law has moved on to the other decision
-            is_open = np.where(switches & ~cold, ~is_open, is_open)
-    e_int = np.broadcast_to(np.asarray(p.internal_heat_w, dtype=float) * duration_s, grid)
-    stored = p.heat_capacity_j_per_k * (temp[-1] - temp[0])
-    scale = np.maximum(np.maximum(np.abs(e_abs), np.abs(e_emit)), np.abs(e_int) + 1e-300)
-    closure = float(np.max(np.abs(stored - (e_abs + e_int - e_emit)) / scale))
-    th = (law.theta_th1_rad, law.theta_th2_rad) if law is not None and model == 'deployment' else (None, None)
-    return ThermalRun(t_s=t, temp_k=temp, open_fraction=frac, theta_r_rad=theta, thresholds_rad=th,
-                      energy={'absorbed_j': e_abs, 'internal_j': e_int, 'emitted_j': e_emit,
-                              'stored_j': stored, 'closure_rel_error': closure})
-
+            temp[i0 + s + 1] = T
+        frac[i0:i1] = fk
+        e_abs += (fk * qk).sum(axis=0) * dt_s
+    e_int = np.broadcast_to(q_r * duration_s, shape)
+    stored = c * (temp[-1] - temp[0])
+    runs = {}
+    for j, (m, engine) in enumerate(zip(models, engines)):
+        scale = np.maximum(np.maximum(np.abs(e_abs[j]), np.abs(e_emit[j])), np.abs(e_int[j]) + 1e-300)
+        closure = float(np.max(np.abs(stored[j] - (e_abs[j] + e_int[j] - e_emit[j])) / scale))
+        runs[m] = ThermalRun(t_s=t, temp_k=temp[:, j].reshape((n + 1, *grid)),
+                             open_fraction=frac[:, j].reshape((n, *grid)), theta_r_rad=theta,
+                             thresholds_rad=engine.thresholds,
+                             energy={'absorbed_j': e_abs[j].reshape(grid), 'internal_j': e_int[j].reshape(grid),
+                                     'emitted_j': e_emit[j].reshape(grid), 'stored_j': stored[j].reshape(grid),
+                                     'closure_rel_error': closure})
+    return runs
 
 def replay_recorded(p: ThermalParams, t_s, attitude_rad, exposure, temp0_k: float,
                     max_step_s: float = 1.0, environment=None) -> np.ndarray:
