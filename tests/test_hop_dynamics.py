@@ -283,3 +283,18 @@ def test_bench_json_reports_the_hop_figures():
     assert out.returncode == 0, out.stderr
     data = json.loads(out.stdout)
     assert data['hop_wall_s'] > 0 and data['torque_sweep_wall_s'] > 0 and data['hop_rhs_evals'] > 100
+
+
+@pytest.mark.parametrize('args, message', [
+    (['hop', '--torque', '-1e-3'], 'torque = -0.001 N m is outside the allowed range [0, 100)'),
+    (['sweep', 'torque', '--workers', '0'], 'workers = 0 is outside the allowed range [1, 64]'),
+    (['experiment', '--workers=-1'], 'workers = -1 is outside the allowed range [1, 64]'),
+    (['manoeuvres', '--workers', '100'], 'workers = 100 is outside the allowed range [1, 64]'),
+    (['sweep', 'aspect', '--body-radius', '-1'], 'body_radius = -1.0 m is outside the allowed range (0, inf)'),
+    (['bench', '--repeat', '0'], 'repeat = 0 is outside the allowed range [1, 100]'),
+])
+def test_commands_refuse_out_of_range_options_in_one_line(args, message):
+    # a negative number in exponent form is a value, not an option (`--torque -1e-3`)
+    out = _cli(*args)
+    assert out.returncode == 2, out.stderr
+    assert message in out.stderr and out.stderr.count('\n') == 1, out.stderr

@@ -141,17 +141,33 @@ def _cli(*args: str) -> subprocess.CompletedProcess:
 
 
 @pytest.mark.parametrize('args, message', [
-    (['--le', '0'], '--le: radiator_side_m = 0.0 m is outside the allowed range (0, inf)'),
-    (['--osr-emissivity', '1.5'], '--osr-emissivity: osr_emissivity = 1.5 is outside the allowed range (0, 1]'),
-    (['--osr-emissivity', '0'], '--osr-emissivity: osr_emissivity = 0.0 is outside the allowed range (0, 1]'),
-    (['--surface-temp-c', '-300'], '--surface-temp-c: ground_temp_k'),
-    (['--initial-temp-c', '-280'], '--initial-temp-c: initial_temp_k'),
-    (['--qr', 'nan'], '--qr: internal_heat_w = nan is not a finite number'),
+    (['--le', '0'], '--le = 0.0 m is outside the allowed range (0, inf)'),
+    (['--osr-emissivity', '1.5'], '--osr-emissivity = 1.5 is outside the allowed range (0, 1]'),
+    (['--osr-emissivity', '0'], '--osr-emissivity = 0.0 is outside the allowed range (0, 1]'),
+    (['--surface-temp-c', '-300'], '--surface-temp-c = -300.0 degC is outside the allowed range (-273.15, inf)'),
+    (['--initial-temp-c', '-280'], '--initial-temp-c = -280.0 degC is outside the allowed range (-273.15, inf)'),
+    (['--qr', 'nan'], '--qr = nan W is not a finite number'),
+    (['--sun-elev-deg', '200'], '--sun-elev-deg = 200.0 deg is outside the allowed range [-90, 90]'),
+    (['--t-min-c', '70'], '--t-min-c = 70.0 degC is outside the allowed range (-273.15, 60) (below the allowable'),
+    (['--heat-capacity', '1e-6'], '--heat-capacity = 1e-06 J/K is outside the allowed range [0.405048, inf) '
+                                  '(at --dt 2 s'),
+    (['--dt', '0.001'], '--dt = 0.001 s gives 10800000 steps'),
 ])
 def test_thermal_command_rejects_bad_input(args, message):
     out = _cli('thermal', *args)
     assert out.returncode == 2
-    assert message in out.stderr and 'Traceback' not in out.stderr
+    assert message in out.stderr and 'Traceback' not in out.stderr and out.stderr.count('\n') == 1, out.stderr
+
+
+def test_a_small_heat_capacity_at_its_limit_is_integrated_stably():
+    # C = 1 J/K (time constant ~5 s open, against a 12-s turn) at dt = 2 s: inside the range
+    # and finite; the held inputs then cost accuracy (0.54 K at the end against 0.1-s steps),
+    # which halves at least with each halving of dt
+    p = P.with_(heat_capacity_j_per_k=1.0)
+    final = {dt: run_history(p, 'deployment', duration_s=600.0, dt_s=dt).temp_k[-1] for dt in (2.0, 1.0, 0.1)}
+    assert np.isfinite(list(final.values())).all()
+    err2, err1 = abs(final[2.0] - final[0.1]), abs(final[1.0] - final[0.1])
+    assert err2 < 1.0 and err1 < 0.5 * err2, final
 
 
 def test_thermal_command_json_and_plot(tmp_path):

@@ -130,11 +130,14 @@ def register(sub) -> None:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
+    from deprover_sim.errors import UsageError
+    if not 1 <= args.repeat <= 100:
+        raise UsageError(f'repeat = {args.repeat} is outside the allowed range [1, 100]')
     out: dict = {}
     for name in args.only or list(SECTIONS):
         if not args.json:
             print(f'[bench] {name} ...', flush=True)
-        out.update(SECTIONS[name](max(1, args.repeat)))
+        out.update(SECTIONS[name](args.repeat))
     if args.json:
         print(json.dumps(out, indent=2))
     else:

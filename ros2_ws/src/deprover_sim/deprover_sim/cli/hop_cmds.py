@@ -111,13 +111,23 @@ def register_sweep(sub) -> None:
     p.set_defaults(func=cmd_sweep)
 
 
+MAX_WORKERS = 64
+
+
+def check_workers(workers: int | None) -> None:
+    """--workers: None (all cores) or 1..MAX_WORKERS processes."""
+    if workers is not None and not 1 <= workers <= MAX_WORKERS:
+        raise UsageError(f'workers = {workers} is outside the allowed range [1, {MAX_WORKERS}]')
+
+
 def cmd_sweep(args: argparse.Namespace) -> int:
     from deprover_sim.hop import studies
     params = rover_params(args)
     if args.points is not None and not 2 <= args.points <= 200:
         raise UsageError(f'points = {args.points} is outside the allowed range [2, 200]')
+    check_workers(args.workers)
+    check_positive('body_radius', args.body_radius, 'm')
     if args.study == 'torque':
-        check_positive('body_radius', args.body_radius, 'm')
         res = studies.torque_sweep(params, np.logspace(-6, -1, args.points or 21), args.body_radius, args.workers)
         lines = ['torque sweep (Fig. 11-12)', f"{'T [N m]':>10} {'hop':>5} {'speed [mm/s]':>13} {'angle [deg]':>12}"]
         lines += [f"{p['torque_nm']:10.3g} {str(p['hopped']):>5} {_fmt(p['speed_mps'], '', 1e3):>13} "
@@ -190,6 +200,7 @@ def _calibration_lines(cal: dict) -> list[str]:
 def cmd_experiment(args: argparse.Namespace) -> int:
     from deprover_sim.hop import studies
     check_range('angle_weight', args.angle_weight, *studies.ANGLE_WEIGHT_RANGE, lo_open=False, hi_open=False)
+    check_workers(args.workers)
     numbers = [1, 2, 3] if args.which == 'all' else [int(args.which)]
     res = studies.run_experiments(numbers, args.workers, angle_weight=args.angle_weight)
     lines = ['drop-tower experiments at 1e-3 G (prototype of Table 3, commands of Table 4)',
@@ -251,8 +262,7 @@ def cmd_manoeuvres(args: argparse.Namespace) -> int:
     stops = _float_list(args.stops, 'stops', *MANOEUVRE_STOP_RANGE_DEG, 'deg')
     if not 1e-6 <= args.gravity_g <= 1e-2:
         raise UsageError(f'gravity_g = {args.gravity_g!r} is outside the allowed range [1e-06, 0.01] G')
-    if args.workers is not None and not 1 <= args.workers <= 64:
-        raise UsageError(f'workers = {args.workers} is outside the allowed range [1, 64]')
+    check_workers(args.workers)
     rows = manoeuvre_table(torques, stops, args.gravity_g, args.workers)
     print(json.dumps({'study': 'manoeuvres', 'gravity_g': args.gravity_g, 'rows': rows}, indent=2, default=float)
           if args.json else markdown(rows))

@@ -7,12 +7,23 @@ exit code 2 and no traceback.
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 from collections.abc import Callable, Sequence
 
 from deprover_sim.errors import UsageError
 
 Register = Callable[[argparse._SubParsersAction], None]
+NEGATIVE_NUMBER = re.compile(r'^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|nan)$', re.IGNORECASE)
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse that reads every negative number as a value (`--torque -1e-3`), not only the
+    plain ones it knows (`-1`, `-.5`); the sub-command parsers inherit it."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = NEGATIVE_NUMBER
 
 
 def _register_mission(sub: argparse._SubParsersAction) -> None:
@@ -105,7 +116,7 @@ def _registrars() -> list[Register]:
 
 def build_parser() -> argparse.ArgumentParser:
     """The full argument parser of the `deprover` command line."""
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog='deprover', description='deprover: asteroid deployment rover simulator, studies and tools')
     sub = parser.add_subparsers(dest='command', metavar='COMMAND', required=True)
     for register in _registrars():

@@ -14,13 +14,54 @@ from deprover_sim.errors import ParameterError, UsageError
 
 from deprover_sim.thermal.history import MAP_LE_M, MAP_QR_W, MAX_STEPS, SWEEP_LE_M, SWEEP_QR_W  # noqa: E402
 
-# field of ThermalParams -> the command-line flag that sets it (for error messages)
-FLAGS = {'radiator_side_m': '--le', 'internal_heat_w': '--qr', 'ground_temp_k': '--surface-temp-c',
-         'sun_elevation_rad': '--sun-elev-deg', 'sun_azimuth_rad': '--sun-azimuth-deg',
-         'initial_temp_k': '--initial-temp-c', 'tumble_rate_radps': '--tumble-rate-deg',
-         'temp_max_k': '--t-max-c', 'temp_min_k': '--t-min-c', 'osr_emissivity': '--osr-emissivity',
-         'osr_absorptivity': '--osr-absorptivity', 'ground_emissivity': '--ground-emissivity',
-         'albedo': '--albedo', 'heat_capacity_j_per_k': '--heat-capacity', 'solar_flux_w_m2': '--solar-flux'}
+def _kelvin_to_c(k: float) -> float:
+    return k - ZERO_C_K
+
+
+def _same(v: float) -> float:
+    return v
+
+
+# field of ThermalParams -> (the command-line flag that sets it, its unit, SI -> that unit): the
+# error messages speak the flag's language
+FLAGS = {'radiator_side_m': ('--le', 'm', _same), 'internal_heat_w': ('--qr', 'W', _same),
+         'ground_temp_k': ('--surface-temp-c', 'degC', _kelvin_to_c),
+         'sun_elevation_rad': ('--sun-elev-deg', 'deg', math.degrees),
+         'sun_azimuth_rad': ('--sun-azimuth-deg', 'deg', math.degrees),
+         'initial_temp_k': ('--initial-temp-c', 'degC', _kelvin_to_c),
+         'tumble_rate_radps': ('--tumble-rate-deg', 'deg/s', math.degrees),
+         'temp_max_k': ('--t-max-c', 'degC', _kelvin_to_c), 'temp_min_k': ('--t-min-c', 'degC', _kelvin_to_c),
+         'osr_emissivity': ('--osr-emissivity', '', _same), 'osr_absorptivity': ('--osr-absorptivity', '', _same),
+         'ground_emissivity': ('--ground-emissivity', '', _same), 'albedo': ('--albedo', '', _same),
+         'heat_capacity_j_per_k': ('--heat-capacity', 'J/K', _same),
+         'solar_flux_w_m2': ('--solar-flux', 'W/m^2', _same)}
+
+
+def _restated(err: ParameterError, value) -> str:
+    """The error in the flag's terms: '--sun-elev-deg = 200 deg is outside ... [-90, 90]'."""
+    flag, unit, from_si = FLAGS[err.field]
+    unit = f' {unit}' if unit else ''
+    if err.bounds is None:
+        return f'{flag} = {value!r}{unit} is not a finite number' if 'finite' in str(err) else f'{flag}: {err}'
+    lo, hi, lb, rb = err.bounds
+    note = f' ({err.note})' if err.note else ''
+    return (f'{flag} = {value!r}{unit} is outside the allowed range {lb}{from_si(lo):.6g}, {from_si(hi):.6g}{rb}'
+            f'{note}')
+
+
+def _flag_value(args: argparse.Namespace, field: str):
+    return getattr(args, FLAGS[field][0][2:].replace('-', '_'), None)
+
+
+def run_thermal(fn, args: argparse.Namespace, *a, exclude: set[str] = frozenset(), **kw):
+    """fn(*a, **kw) with its parameter errors restated in the command's flags (not for the
+    fields in `exclude`: values the command set itself, such as a sweep's grid)."""
+    try:
+        return fn(*a, **kw)
+    except ParameterError as err:
+        if err.field not in FLAGS or err.field in exclude or _flag_value(args, err.field) is None:
+            raise
+        raise ParameterError(_restated(err, _flag_value(args, err.field)), field=err.field) from err
 
 
 def add_thermal_args(p: argparse.ArgumentParser, design: bool = True) -> None:
@@ -53,11 +94,7 @@ def thermal_params(args: argparse.Namespace, **override):
                   osr_absorptivity=args.osr_absorptivity, ground_emissivity=args.ground_emissivity,
                   albedo=args.albedo, solar_flux_w_m2=args.solar_flux, heat_capacity_j_per_k=args.heat_capacity)
     values.update(override)
-    try:
-        return ThermalParams(**values)
-    except ParameterError as err:
-        field = str(err).split(' ', 1)[0]
-        raise ParameterError(f'{FLAGS.get(field, field)}: {err}') from err
+    return run_thermal(ThermalParams, args, exclude=set(override), **values)
 
 
 def _check_duration(args: argparse.Namespace) -> None:
@@ -125,7 +162,7 @@ def cmd_thermal(args: argparse.Namespace) -> int:
     from deprover_sim.thermal.history import run_history
     _check_duration(args)
     params = thermal_params(args)
-    run = run_history(params, args.model, args.duration, args.dt)
+    run = run_thermal(run_history, args, params, args.model, args.duration, args.dt)
     out = {'model': args.model, 'le_m': args.le, 'qr_w': args.qr, 'duration_s': args.duration, 'dt_s': args.dt}
     out.update(_figures_dict(run, params))
     if args.plot:
@@ -158,7 +195,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         params = thermal_params(args, internal_heat_w=values)
         label = [f'Q_R = {v:g} W' for v in values]
         title = f'{args.model}: internal heat variation (L_E = {args.le:g} m)'
-    run = run_history(params, args.model, args.duration, args.dt)
+    run = run_thermal(run_history, args, params, args.model, args.duration, args.dt)
     figs = run.figures(params)
     th1, th2 = run.thresholds_rad
     rows = []
@@ -188,7 +225,7 @@ def cmd_map(args: argparse.Namespace) -> int:
     _check_duration(args)
     params = thermal_params(args, radiator_side_m=MAP_LE_M[:, None], internal_heat_w=MAP_QR_W[None, :])
     maps, in_range = {}, {}
-    for model, run in run_histories(params, MODELS, args.duration, args.dt).items():
+    for model, run in run_thermal(run_histories, args, params, MODELS, args.duration, args.dt).items():
         figs = run.figures(params)
         maps[model] = {k: np.asarray(figs[k]).tolist() for k in ('t_max_c', 't_min_c', 'open_fraction')}
         in_range[model] = (np.asarray(figs['t_max_c']) <= args.t_max_c) & (np.asarray(figs['t_min_c']) >= args.t_min_c)

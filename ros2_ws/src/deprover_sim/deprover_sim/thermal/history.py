@@ -98,6 +98,25 @@ def run_history(p: ThermalParams, model: Model, duration_s: float = DEFAULT_DURA
     return run_histories(p, (model,), duration_s, dt_s, law, theta0_rad)[model]
 
 
+RK4_STIFFNESS_MAX = 2.5     # 4 e sigma A T^3 dt / C: RK4 is stable and monotone below ~2.78
+
+
+def _check_stable(p: ThermalParams, dt_s: float, n_cells: int) -> None:
+    """Refuse a heat capacity the explicit step cannot integrate at dt: the open radiator's
+    stiffness 4 e sigma A T^3 / C at the hottest it can be open (the start or the hottest open
+    equilibrium) times dt must stay below RK4_STIFFNESS_MAX."""
+    k = np.broadcast_to(np.asarray(p.emission_w_per_k4, dtype=float), (n_cells,))
+    q_max = np.max(np.asarray(absorbed_heat_fn(p)(np.linspace(0.0, 2 * math.pi, 721)[:, None])), axis=0)
+    hot = np.maximum(np.asarray(p.initial_temp_k, dtype=float), ((q_max + p.internal_heat_w) / k) ** 0.25)
+    c_min = float(np.max(4.0 * k * hot ** 3 * dt_s / RK4_STIFFNESS_MAX))
+    c = np.asarray(p.heat_capacity_j_per_k, dtype=float)
+    if np.any(c < c_min):
+        raise ParameterError(f'heat_capacity_j_per_k = {float(np.min(c))!r} J/K is outside the allowed range '
+                             f'[{c_min:.3g}, inf) at dt = {dt_s:g} s (the temperature step would be unstable)',
+                             field='heat_capacity_j_per_k', bounds=(c_min, math.inf, '[', ')'),
+                             note=f'at --dt {dt_s:g} s; a smaller --dt allows less')
+
+
 def _design_grid(p: ThermalParams) -> tuple:
     return np.broadcast(*(np.asarray(getattr(p, f.name)) for f in fields(p))).shape
 
@@ -129,6 +148,7 @@ def run_histories(p: ThermalParams, models=MODELS, duration_s: float = DEFAULT_D
                              f'({MAX_HISTORY_CELLS:.3g}): a larger dt or a shorter duration')
     dt_s = duration_s / n
     st = Setting(flat_params(p, grid, n_cells), n_cells, float(p.tumble_rate_radps), dt_s, float(theta0_rad))
+    _check_stable(st.p, dt_s, n_cells)
     engines = [ENGINES[m](st, law, p) for m in models]
     dynamic = [(j, e) for j, e in enumerate(engines) if e.dynamic]
     t = np.arange(n + 1) * dt_s
@@ -179,6 +199,9 @@ def run_histories(p: ThermalParams, models=MODELS, duration_s: float = DEFAULT_D
             temp[i0 + s + 1] = T
         frac[i0:i1] = fk
         e_abs += (fk * qk).sum(axis=0) * dt_s
+        if not np.isfinite(T).all():
+            raise ParameterError(f'the temperature diverged at t = {t[i1]:g} s: heat capacity '
+                                 f'{np.min(c):g} J/K is too small for dt = {dt_s:g} s', field='heat_capacity_j_per_k')
     e_int = np.broadcast_to(q_r * duration_s, shape)
     stored = c * (temp[-1] - temp[0])
     runs = {}

@@ -44,7 +44,7 @@ STEFAN_BOLTZMANN = 5.670374419e-8   # W m^-2 K^-4
 def _finite_array(name: str, value) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     if not np.all(np.isfinite(arr)):
-        raise ParameterError(f'{name} = {value!r} is not a finite number')
+        raise ParameterError(f'{name} = {value!r} is not a finite number', field=name)
     return arr
 
 
@@ -98,9 +98,11 @@ class ThermalParams:
                 lb = '[' if kind in ('closed', 'closed-lo') else '('
                 rb = ']' if kind in ('closed', 'open-lo') else ')'
                 raise ParameterError(f'{f.name} = {getattr(self, f.name)!r}{" " + unit if unit else ""} is outside '
-                                     f'the allowed range {lb}{lo:g}, {hi:g}{rb}')
+                                     f'the allowed range {lb}{lo:g}, {hi:g}{rb}', field=f.name, bounds=(lo, hi, lb, rb))
         if np.any(np.asarray(self.temp_min_k) >= np.asarray(self.temp_max_k)):
-            raise ParameterError(f'temp_min_k = {self.temp_min_k!r} K must be below temp_max_k = {self.temp_max_k!r} K')
+            raise ParameterError(f'temp_min_k = {self.temp_min_k!r} K must be below temp_max_k = {self.temp_max_k!r} K',
+                                 field='temp_min_k', bounds=(0.0, float(np.min(self.temp_max_k)), '(', ')'),
+                                 note='below the allowable maximum')
 
     def with_(self, **changes) -> 'ThermalParams':
         return replace(self, **changes)
