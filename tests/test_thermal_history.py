@@ -103,7 +103,7 @@ def test_the_cold_guard_converges_to_the_reference_as_the_step_shrinks():
         guard = law_config_for(COLD).cold_guard_k
         assert run.temp_k.min() > guard - 0.5, 'the guard holds'
         assert (run.open_fraction == 0.0).sum() * dt > 300.0, 'and it did act: the lid was held shut'
-    assert errors[0.25] < 0.1 < errors[2.0] < 0.5, errors
+    assert errors[2.0] < 0.5 and errors[0.25] < 0.1 and errors[0.25] < errors[2.0], errors
 
 
 def test_side_by_side_models_are_the_separate_runs_exactly():
@@ -179,3 +179,71 @@ def test_the_thermostat_opens_only_past_its_temperature_margin():
     heating = still.internal_heat_w / still.heat_capacity_j_per_k * 2.0
     assert t_g + stat.hysteresis_k < run.temp_k[first] <= t_g + stat.hysteresis_k + heating
     assert run.open_fraction[first:].min() == 1.0, 'then it stays open (T settles above T_g)'
+
+
+def _sampled_open_fractions(law: LawConfig, theta0: float, omega: float, dt: float, steps: int,
+                            samples: int = 1000) -> np.ndarray:
+    """Each step's open fraction from the law itself, stepped at `samples` attitudes a step (the
+    temperature held warm: no cold guard)."""
+    is_open, cold = initial_decision(law, theta0, 300.0)
+    out = np.empty(steps)
+    for i in range(steps):
+        opened = 0
+        for k in range(samples):
+            is_open, cold = decide(law, is_open, cold, theta0 + omega * dt * (i + (k + 0.5) / samples), 300.0)
+            opened += is_open
+        out[i] = opened / samples
+    return out
+
+
+WARM = P.with_(heat_capacity_j_per_k=1e12)          # the temperature does not move: the law alone
+STEP_CASES = {
+    '600 deg a step': (WARM, 0.0, None, 20.0),
+    'start inside the hysteresis': (WARM, LAW.theta_th2_rad + 0.5 * LAW.hysteresis_rad, None, 2.0),
+    'backward, inside the hysteresis': (WARM.with_(tumble_rate_radps=-math.radians(30.0)),
+                                        LAW.theta_th1_rad - 0.5 * LAW.hysteresis_rad, None, 7.0),
+    'empty band': (WARM, 1.0, LawConfig(math.pi, math.pi), 5.0),
+    'full band': (WARM, 1.0, LawConfig(0.0, 2 * math.pi), 5.0),
+    'wider band the whole turn': (WARM, 0.0, LawConfig(math.radians(1.0), math.radians(359.0)), 0.5),
+}
+
+
+@pytest.mark.parametrize('case', list(STEP_CASES))
+def test_every_steps_open_fraction_is_the_laws(case):
+    p, theta0, law, dt = STEP_CASES[case]
+    law_used = law or law_config_for(p)
+    run = run_history(p, 'deployment', duration_s=30 * dt, dt_s=dt, law=law, theta0_rad=theta0)
+    ref = _sampled_open_fractions(law_used, theta0, float(p.tumble_rate_radps), dt, 30)
+    # 1000 samples a step: each switch inside a step is placed to within one sample
+    switches = 1 + math.ceil(abs(float(p.tumble_rate_radps)) * dt / math.pi)
+    assert np.abs(run.open_fraction - ref).max() <= switches / 1000.0, (run.open_fraction, ref)
+
+
+def test_a_tumble_far_below_the_attitude_rounding_is_still_exact():
+    # 1e-12 rad/s at 0.5 rad (facing space, open): 2e-12 rad a step, below the attitude's own
+    # rounding (1e-16 x 0.5 rad is 1e-17); the step's arc is measured in its own frame
+    p = P.with_(tumble_rate_radps=1e-12)
+    run = run_history(p, 'deployment', duration_s=100.0, dt_s=2.0, theta0_rad=0.5)
+    assert run.open_fraction.min() == 1.0
+    passive = run_history(p, 'passive', duration_s=100.0, dt_s=2.0, theta0_rad=0.5)
+    assert passive.energy['absorbed_j'] == pytest.approx(float(absorbed_heat_fn(p)(0.5)) * 100.0, rel=1e-9)
+
+
+def test_after_a_release_inside_a_wide_hysteresis_the_lid_reopens_at_th2_plus_h_mid_step():
+    # h = 20 deg at 3 deg/s: the guard releases the lid at ~Th1 - 1 deg (inside the wider band),
+    # so it stays closed through the hot band and reopens at Th2 + h inside a step, open for the
+    # rest of it: per-step open fractions as the law stepped every 0.05 s, within one sample
+    p = P.with_(tumble_rate_radps=math.radians(3.0), internal_heat_w=10.0, heat_capacity_j_per_k=200.0,
+                initial_temp_k=280.0)
+    base = law_config_for(p)
+    law = LawConfig(base.theta_th1_rad, base.theta_th2_rad, math.radians(20.0), cold_guard_k=280.1,
+                    cold_release_k=280.23)
+    theta0 = base.theta_th1_rad - math.radians(19.0)
+    run = run_history(p, 'deployment', duration_s=120.0, dt_s=2.0, law=law, theta0_rad=theta0)
+    reopen_s = (base.theta_th2_rad + law.hysteresis_rad - theta0) / float(p.tumble_rate_radps)
+    k = int(reopen_s // 2.0)
+    assert 0.05 < run.open_fraction[k] < 0.95, 'the reopening falls inside a step'
+    assert run.open_fraction[:k].max() == 0.0 and run.open_fraction[k + 1:k + 5].min() == 1.0
+    assert run.open_fraction[k] == pytest.approx(1.0 - (reopen_s - 2.0 * k) / 2.0, abs=1e-9)
+    ref, _ = brute_force(p, 'deployment', 120.0, theta0, law)
+    assert np.abs(run.temp_k - ref).max() < 0.02

@@ -7,7 +7,7 @@ What a flight engineer adds (the paper does not):
 * Hysteresis on the attitude: open -> closed as soon as theta_R enters (Th1, Th2); closed ->
   open only once theta_R has left the wider band (Th1 - h, Th2 + h). The lid never opens inside
   the hot band, and estimator noise at a threshold cannot make it chatter. Where the wider band
-  covers the whole turn (the open arc is narrower than 2 h), a closed lid stays closed.
+  covers the whole turn (the open arc is no wider than 2 h), a closed lid stays closed.
 * Cold protection: below `cold_guard_k` (default 10 K above the -30 degC limit) the lid is held
   closed, keeping the internal heat Q_R in (closed: dT/dt = Q_R / C >= 0), until the temperature
   is back above `cold_release_k`. So the law can never freeze the rover.

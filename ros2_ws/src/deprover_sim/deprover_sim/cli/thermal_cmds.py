@@ -12,7 +12,8 @@ import numpy as np
 from deprover_control.units import ZERO_C_K
 from deprover_sim.errors import ParameterError, UsageError
 
-from deprover_sim.thermal.history import MAP_LE_M, MAP_QR_W, MAX_STEPS, SWEEP_LE_M, SWEEP_QR_W  # noqa: E402
+from deprover_sim.thermal.history import (MAP_LE_M, MAP_QR_W, MAX_STEPS, SWEEP_LE_M,  # noqa: E402
+                                          SWEEP_QR_W, min_dt_s)
 
 def _kelvin_to_c(k: float) -> float:
     return k - ZERO_C_K
@@ -105,7 +106,7 @@ def _check_duration(args: argparse.Namespace) -> None:
     steps = math.ceil(args.duration / args.dt)
     if steps > MAX_STEPS:
         raise UsageError(f'--dt = {args.dt!r} s gives {steps} steps over --duration {args.duration:g} s; at most '
-                         f'{MAX_STEPS} (--dt >= {args.duration / MAX_STEPS:.3g} s)')
+                         f'{MAX_STEPS} (--dt >= {min_dt_s(args.duration):g} s)')
 
 
 def _scalar(v):

@@ -42,7 +42,7 @@ from deprover_sim.thermal.tumbling import (ENGINES, Setting, flat_params, law_co
 Model = Literal['passive', 'deployment', 'thermostat']
 MODELS: tuple[Model, ...] = ('passive', 'deployment', 'thermostat')
 MAX_STEPS = 2_000_000                       # steps of one history (30 days at dt >= 1.3 s)
-MAX_HISTORY_CELLS = 400_000_000             # steps x designs x models kept (two float64 arrays)
+MAX_HISTORY_CELLS = 100_000_000             # steps x designs x models kept (two float64 arrays, 1.6 GB)
 CHUNK_STEPS = 1024                          # steps whose inputs are prepared at once
 DEFAULT_DT_S = 2.0
 DEFAULT_DURATION_S = 3 * 3600.0
@@ -98,6 +98,13 @@ def run_history(p: ThermalParams, model: Model, duration_s: float = DEFAULT_DURA
     return run_histories(p, (model,), duration_s, dt_s, law, theta0_rad)[model]
 
 
+def min_dt_s(duration_s: float, max_steps: int = MAX_STEPS) -> float:
+    """The smallest dt [s] that keeps duration_s within max_steps, rounded up to 3 digits."""
+    x = duration_s / max_steps
+    scale = 10.0 ** (math.floor(math.log10(x)) - 2)
+    return math.ceil(x / scale * (1 - 1e-12)) * scale
+
+
 RK4_STIFFNESS_MAX = 2.5     # 4 e sigma A T^3 dt / C: RK4 is stable and monotone below ~2.78
 
 
@@ -125,6 +132,8 @@ def run_histories(p: ThermalParams, models=MODELS, duration_s: float = DEFAULT_D
                   dt_s: float = DEFAULT_DT_S, law: LawConfig | None = None,
                   theta0_rad: float = 0.0) -> dict[str, ThermalRun]:
     """Several models of the same designs side by side, in one step loop: {model: ThermalRun}."""
+    if isinstance(models, str):
+        raise ParameterError(f'models = {models!r}: give a sequence of model names, e.g. ({models!r},)')
     models = tuple(models)
     for m in models:
         if m not in MODELS:
@@ -140,24 +149,26 @@ def run_histories(p: ThermalParams, models=MODELS, duration_s: float = DEFAULT_D
     n = int(math.ceil(duration_s / dt_s))
     if n > MAX_STEPS:
         raise ParameterError(f'dt = {dt_s!r} s gives {n} steps over {duration_s:g} s; at most {MAX_STEPS} '
-                             f'(dt >= {duration_s / MAX_STEPS:.3g} s)')
+                             f'(dt >= {min_dt_s(duration_s):g} s)')
     grid = _design_grid(p)
     n_cells = int(np.prod(grid, dtype=int))
     if n * n_cells * len(models) > MAX_HISTORY_CELLS:
-        raise ParameterError(f'{n} steps x {n_cells} designs x {len(models)} models is more history than kept '
-                             f'({MAX_HISTORY_CELLS:.3g}): a larger dt or a shorter duration')
+        raise ParameterError(f'{n} steps x {n_cells} designs x {len(models)} models is more history than is kept '
+                             f'({MAX_HISTORY_CELLS:.3g} values): a larger dt (here >= '
+                             f'{min_dt_s(duration_s, MAX_HISTORY_CELLS // (n_cells * len(models))):g} s) or a shorter '
+                             f'duration')
     dt_s = duration_s / n
-    st = Setting(flat_params(p, grid, n_cells), n_cells, float(p.tumble_rate_radps), dt_s, float(theta0_rad))
+    st = Setting(flat_params(p, grid, n_cells), grid, n_cells, float(p.tumble_rate_radps), dt_s, float(theta0_rad))
     _check_stable(st.p, dt_s, n_cells)
     engines = [ENGINES[m](st, law, p) for m in models]
     dynamic = [(j, e) for j, e in enumerate(engines) if e.dynamic]
     t = np.arange(n + 1) * dt_s
     theta = theta0_rad + st.omega_radps * t
     shape = (len(models), n_cells)
-    temp = np.empty((n + 1, *shape))
-    frac = np.empty((n, *shape))
+    temp = np.empty((len(models), n + 1, n_cells))    # each model's history contiguous
+    frac = np.empty((len(models), n, n_cells))
     T = np.broadcast_to(np.asarray(st.p.initial_temp_k, dtype=float), shape).copy()
-    temp[0] = T
+    temp[:, 0] = T
     k = np.broadcast_to(np.asarray(st.p.emission_w_per_k4, dtype=float), (n_cells,))
     q_r = np.broadcast_to(np.asarray(st.p.internal_heat_w, dtype=float), (n_cells,))
     c = np.broadcast_to(np.asarray(st.p.heat_capacity_j_per_k, dtype=float), (n_cells,))
@@ -196,20 +207,20 @@ def run_histories(p: ThermalParams, models=MODELS, duration_s: float = DEFAULT_D
             qq /= c
             T = T + qq
             e_emit += emitted
-            temp[i0 + s + 1] = T
-        frac[i0:i1] = fk
+            temp[:, i0 + s + 1] = T
+        frac[:, i0:i1] = fk.transpose(1, 0, 2)
         e_abs += (fk * qk).sum(axis=0) * dt_s
         if not np.isfinite(T).all():
             raise ParameterError(f'the temperature diverged at t = {t[i1]:g} s: heat capacity '
                                  f'{np.min(c):g} J/K is too small for dt = {dt_s:g} s', field='heat_capacity_j_per_k')
     e_int = np.broadcast_to(q_r * duration_s, shape)
-    stored = c * (temp[-1] - temp[0])
+    stored = c * (temp[:, -1] - temp[:, 0])
     runs = {}
     for j, (m, engine) in enumerate(zip(models, engines)):
         scale = np.maximum(np.maximum(np.abs(e_abs[j]), np.abs(e_emit[j])), np.abs(e_int[j]) + 1e-300)
         closure = float(np.max(np.abs(stored[j] - (e_abs[j] + e_int[j] - e_emit[j])) / scale))
-        runs[m] = ThermalRun(t_s=t, temp_k=temp[:, j].reshape((n + 1, *grid)),
-                             open_fraction=frac[:, j].reshape((n, *grid)), theta_r_rad=theta,
+        runs[m] = ThermalRun(t_s=t, temp_k=temp[j].reshape((n + 1, *grid)),
+                             open_fraction=frac[j].reshape((n, *grid)), theta_r_rad=theta,
                              thresholds_rad=engine.thresholds,
                              energy={'absorbed_j': e_abs[j].reshape(grid), 'internal_j': e_int[j].reshape(grid),
                                      'emitted_j': e_emit[j].reshape(grid), 'stored_j': stored[j].reshape(grid),

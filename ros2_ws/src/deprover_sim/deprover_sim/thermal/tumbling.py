@@ -59,6 +59,7 @@ class Setting:
     """What every model's inputs depend on: flat parameters, the tumble and the step."""
 
     p: ThermalParams          # array parameters flat, (n_cells,)
+    grid: tuple               # the design grid's shape (n_cells designs)
     n_cells: int
     omega_radps: float
     dt_s: float
@@ -71,7 +72,13 @@ class Setting:
 
     @property
     def direction(self) -> float:
+        """+1 turning counter-clockwise (omega >= 0), -1 clockwise."""
         return 1.0 if self.omega_radps >= 0 else -1.0
+
+    def arc_starts(self, theta: np.ndarray) -> np.ndarray:
+        """The lower end of each step's attitude arc for step-start attitudes theta[:-1] [rad]."""
+        a = np.asarray(theta[:-1], dtype=float)
+        return a if self.direction > 0 else a - self.turn_rad
 
 
 def _col(x: np.ndarray) -> np.ndarray:
@@ -79,14 +86,28 @@ def _col(x: np.ndarray) -> np.ndarray:
     return np.asarray(x, dtype=float)[:, None]
 
 
-def _mean_absorbed(antider, absorbed, theta: np.ndarray):
-    """Mean absorbed heat over the arcs between consecutive attitudes theta (k + 1,) (exact): (k, cells).
-    F is non-decreasing (the absorbed heat is >= 0), so the arc's integral is |F(b) - F(a)|."""
-    col = _col(theta)
-    span = np.abs(np.diff(col, axis=0))
-    wide = span > 1e-12
-    integral = np.abs(np.diff(antider(col), axis=0))
-    return np.where(wide, integral / np.where(wide, span, 1.0), absorbed(col[:-1]))
+SHORT_ARC_RAD = 1e-6          # arcs shorter than this are integrated by the midpoint rule
+
+
+def arc_integral(antider, absorbed, lo, span):
+    """Integral of the absorbed heat over [lo, lo + span] [W rad] (span >= 0), exact, at any
+    attitude: whole turns count F(2 pi) - F(0) each, the rest is taken from lo reduced modulo
+    2 pi (never a difference of two large attitudes); an arc shorter than SHORT_ARC_RAD by its
+    midpoint (below the rounding of F)."""
+    turns = np.floor(span / TWO_PI)
+    rem = span - TWO_PI * turns
+    u = np.mod(lo, TWO_PI)
+    rest = antider(u + rem) - antider(u)
+    short = rem < SHORT_ARC_RAD
+    if np.any(short):
+        rest = np.where(short, absorbed(u + 0.5 * rem) * rem, rest)
+    return turns * (antider(TWO_PI) - antider(0.0)) + rest
+
+
+def _overlap(u, rem, lo, hi):
+    """Length of [u, u + rem] inside [lo, hi]; exactly rem when inside, 0 when outside."""
+    inside = rem - np.maximum(0.0, lo - u) - np.maximum(0.0, u + rem - hi)
+    return np.where((u >= hi) | (u + rem <= lo), 0.0, np.maximum(inside, 0.0))
 
 
 class _ColdGuard:
@@ -121,9 +142,13 @@ class _Passive:
         self.thresholds = (None, None)
 
     def inputs(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        k = theta.size - 1
-        q = np.broadcast_to(_mean_absorbed(self.antider, self.absorbed, theta), (k, self.st.n_cells))
-        return np.ones((k, self.st.n_cells)), q
+        k, turn = theta.size - 1, self.st.turn_rad
+        lo = _col(self.st.arc_starts(theta))
+        if turn > 0.0:
+            q = arc_integral(self.antider, self.absorbed, lo, turn) / turn
+        else:
+            q = self.absorbed(lo)
+        return np.ones((k, self.st.n_cells)), np.broadcast_to(q, (k, self.st.n_cells))
 
 
 class _Deployment:
@@ -139,21 +164,24 @@ class _Deployment:
     def __init__(self, st: Setting, law: LawConfig | None, p_grid: ThermalParams) -> None:
         law = law_config_for(p_grid) if law is None else law
         self.thresholds = (law.theta_th1_rad, law.theta_th2_rad)
-        grid = np.broadcast(np.asarray(p_grid.radiator_side_m), np.asarray(p_grid.internal_heat_w),
-                            np.asarray(law.theta_th1_rad)).shape
-        if np.prod(grid, dtype=int) != st.n_cells:
-            raise ParameterError(f'the law\'s thresholds (shape {np.shape(law.theta_th1_rad)}) do not fit the design '
-                                 f'grid')
-        self.st, self.law = st, _flat_law(law, grid, st.n_cells)
+        try:
+            flat = _flat_law(law, st.grid, st.n_cells)
+        except ValueError as err:
+            raise ParameterError(f'the law\'s thresholds (shape {np.shape(law.theta_th1_rad)}) do not fit the '
+                                 f'design grid {st.grid}') from err
+        self.st, self.law = st, flat
         self.antider = absorbed_heat_antiderivative_fn(st.p)
         self.absorbed = absorbed_heat_fn(st.p)
         th1, th2, h = self.law.theta_th1_rad, self.law.theta_th2_rad, self.law.hysteresis_rad
         self.full = self.law.closed_band_full | wide_band_full(self.law)
         self.closed_len = np.where(self.full, TWO_PI,
                                    np.where(self.law.closed_band_empty, 0.0, arc_offset(th2, th1) + h))
-        self.closed_start = th1 if st.direction > 0 else th2 - self.closed_len
-        self.f_start = self.antider(self.closed_start)
-        self.closed_turn_j = self.antider(self.closed_start + self.closed_len) - self.f_start
+        self.closed_start = np.mod(th1 if st.direction > 0 else th2 - self.closed_len, TWO_PI)
+        # F at the closed arcs' ends in the arc's frame: c0, c0 + Lc, c0 + 2 pi, c0 + 2 pi + Lc
+        self.f_arc = [self.antider(self.closed_start + x) for x in (0.0, self.closed_len, TWO_PI,
+                                                                   TWO_PI + self.closed_len)]
+        self.closed_turn_j = self.f_arc[1] - self.f_arc[0]
+        self.turn_j = self.f_arc[2] - self.f_arc[0]
         self.static = st.turn_rad == 0.0
         temp0 = np.broadcast_to(np.asarray(st.p.initial_temp_k, dtype=float), (st.n_cells,))
         self.guard = _ColdGuard(self.law, st.n_cells, temp0)
@@ -164,25 +192,35 @@ class _Deployment:
         off = np.mod(theta - self.closed_start, TWO_PI)
         return ~(self.full | ((off > 0.0) & (off < self.closed_len)))
 
-    def _closed_upto(self, x):
-        """Closed measure [rad] and closed absorbed-heat integral [W rad] of the periodic schedule
-        from closed_start to x."""
-        rel = x - self.closed_start
-        turns = np.floor(rel / TWO_PI)
-        r = np.minimum(rel - TWO_PI * turns, self.closed_len)
-        return turns * self.closed_len + r, turns * self.closed_turn_j + self.antider(self.closed_start + r) - self.f_start
-
-    def _periodic_open(self, lo, hi):
-        """Open measure [rad] and open absorbed-heat integral [W rad] over [lo, hi]."""
-        m_lo, w_lo = self._closed_upto(lo)
-        m_hi, w_hi = self._closed_upto(hi)
-        return (np.maximum((hi - lo) - (m_hi - m_lo), 0.0),
-                np.maximum((self.antider(hi) - self.antider(lo)) - (w_hi - w_lo), 0.0))
+    def _open_arc(self, lo, span):
+        """Open measure [rad] and open absorbed-heat integral [W rad] of the periodic schedule over
+        [lo, lo + span] (span >= 0), in the closed arc's own frame (exact at any attitude): the arc
+        starts u past the closed arc's start and meets it at most twice, in [0, Lc] and
+        [2 pi, 2 pi + Lc]; F is needed only at its own two ends and the arcs' fixed ones."""
+        c0, lc, F = self.closed_start, self.closed_len, self.antider
+        turns = np.floor(span / TWO_PI)
+        rem = span - TWO_PI * turns
+        u = np.mod(lo - c0, TWO_PI)
+        end = u + rem
+        in_first, in_second = _overlap(u, rem, 0.0, lc), _overlap(u, rem, TWO_PI, TWO_PI + lc)
+        open_rad = turns * (TWO_PI - lc) + np.maximum(rem - in_first - in_second, 0.0)
+        f_u, f_end = F(c0 + u), F(c0 + end)
+        closed = (np.where(in_first > 0.0, np.where(end <= lc, f_end, self.f_arc[1]) - f_u, 0.0)
+                  + np.where(in_second > 0.0, np.where(end <= TWO_PI + lc, f_end, self.f_arc[3]) - self.f_arc[2], 0.0))
+        open_j = turns * (self.turn_j - self.closed_turn_j) + np.where(
+            open_rad >= span, f_end - f_u, np.maximum(f_end - f_u - closed, 0.0))
+        short = rem < SHORT_ARC_RAD
+        if np.any(short):          # below F's rounding: the heat at the arc's middle
+            open_j = np.where(short, turns * (self.turn_j - self.closed_turn_j)
+                              + (open_rad - turns * (TWO_PI - lc)) * self.absorbed(c0 + u + 0.5 * rem), open_j)
+        return open_rad, np.where(open_rad > 0.0, open_j, 0.0)
 
     def _fraction_and_heat(self, open_rad, open_j, lo):
+        """(open fraction of the step, mean absorbed heat over its open part [W]) from the open
+        measure [rad] and integral [W rad]; the heat at the arc's start lo where nothing is open."""
         turn = self.st.turn_rad
         f = open_rad / turn
-        # the measures are differences of attitudes of up to ~1e4 rad: rounding ~1e-12 of a step
+        # a boundary inside a step is located to the rounding of the attitude (~1e-16 x |theta|)
         f = np.where(f < SNAP_FRACTION, 0.0, np.where(f > 1.0 - SNAP_FRACTION, 1.0, f))
         q = np.where(open_rad > 1e-12 * turn, open_j / np.maximum(open_rad, 1e-300), self.absorbed(lo))
         return f, q
@@ -191,13 +229,8 @@ class _Deployment:
         shape = (theta.size - 1, self.st.n_cells)
         if self.static:
             return np.zeros(shape), np.zeros(shape)          # every step is assembled in `step`
-        col = _col(theta)
-        closed_rad, closed_j = self._closed_upto(col)
-        # consecutive attitudes: the measures and integrals grow along the arc, so |difference|
-        open_rad = np.maximum(np.abs(np.diff(col, axis=0)) - np.abs(np.diff(closed_rad, axis=0)), 0.0)
-        open_j = np.maximum(np.abs(np.diff(self.antider(col), axis=0)) - np.abs(np.diff(closed_j, axis=0)), 0.0)
-        lo = np.minimum(col[:-1], col[1:])
-        f, q = self._fraction_and_heat(open_rad, open_j, lo)
+        lo = _col(self.st.arc_starts(theta))
+        f, q = self._fraction_and_heat(*self._open_arc(lo, self.st.turn_rad), lo)
         return np.broadcast_to(f, shape), np.broadcast_to(q, shape)
 
     def step(self, k: int, a: float, b: float, temp_k: np.ndarray, f: np.ndarray, q: np.ndarray) -> None:
@@ -218,15 +251,17 @@ class _Deployment:
             f[u] = self.state[u]
             q[u] = np.broadcast_to(self.absorbed(a), u.shape)[u]
             return
-        turn, direction = self.st.turn_rad, self.st.direction
-        d = np.broadcast_to(switch_distance(self.law, self.state, a, direction), u.shape)
-        first = np.minimum(d, turn)
-        x = a + direction * first
+        turn, forward = self.st.turn_rad, self.st.direction > 0
+        d = np.broadcast_to(switch_distance(self.law, self.state, a, self.st.direction), u.shape)
+        first = np.minimum(d, turn)                     # in the held state, then the periodic schedule
+        rest = turn - first
+        first_lo = a if forward else a - first
+        m_later, w_later = self._open_arc(a + first if forward else a - turn, rest)
+        held_j = arc_integral(self.antider, self.absorbed, first_lo, first)
         later = d < turn
-        m_later, w_later = self._periodic_open(np.minimum(x, b), np.maximum(x, b))
         open_rad = np.where(self.state, first, 0.0) + np.where(later, m_later, 0.0)
-        open_j = np.where(self.state, direction * (self.antider(x) - self.antider(a)), 0.0) + np.where(later, w_later, 0.0)
-        f_u, q_u = self._fraction_and_heat(open_rad, open_j, np.full(u.shape, a))
+        open_j = np.where(self.state, held_j, 0.0) + np.where(later, w_later, 0.0)
+        f_u, q_u = self._fraction_and_heat(open_rad, open_j, np.full(u.shape, a if forward else a - turn))
         f[u], q[u] = f_u[u], q_u[u]
         self.unsynced = u & (d > turn)
 
@@ -256,6 +291,7 @@ class _Thermostat:
         self.is_open = np.ones(n, dtype=bool)                       # as the paper law starts: open if it helps
 
     def inputs(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        # keeps this chunk's samples (u, v; sorted g and their sums) for `step` to read by index
         a = theta[:-1]
         angles = _col(a) + (self.st.omega_radps * self.st.dt_s) * self.sub[None, :]
         c, s = np.cos(angles), np.sin(angles)
