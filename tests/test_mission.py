@@ -91,10 +91,24 @@ def test_bag_has_every_topic_with_complete_metadata(mission):
     ns = [s.sec * 1_000_000_000 + s.nanosec for s in stamps]
     due = sum(sample_due(p, t, 100_000_000) for p, t in zip([None] + ns[:-1], ns))
     assert counts['/sun_sensor'] == due
-    # Hop feedback at each state change and at least once a sim second of the hop (~80 s here),
-    # not at every tick
-    feedback = counts['/hop/_action/feedback']
-    assert 60 <= feedback < ticks / 5, f'{feedback} feedback messages over {ticks} ticks'
+    # the Hop action's hidden topics are not recorded unless asked (include_hidden_topics)
+    assert not any('/_action/' in topic for topic in recorded)
+
+
+def test_every_channel_decodes_with_the_independent_mcap_decoder(mission):
+    # mcap-ros2-support reads the bag's own schemas (no rosbags, no project code)
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    _, out = mission
+    counts: dict[str, int] = {}
+    with open(next((out / 'bag').glob('*.mcap')), 'rb') as f:
+        for _, channel, _, decoded in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            assert decoded is not None
+    assert set(counts) == set(TOPICS) - {t for t in TOPICS if t not in counts} and counts['/imu'] > 1000
+    meta = yaml.safe_load((out / 'bag' / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    for t in meta['topics_with_message_count']:
+        assert counts.get(t['topic_metadata']['name'], 0) == t['message_count'], t['topic_metadata']['name']
 
 
 def test_analyze_of_the_bag_equals_the_mission_summary(mission):
@@ -205,17 +219,52 @@ def test_bad_mission_yaml_is_a_clear_error(tmp_path, doc, message):
     assert message in run.stderr and 'Traceback' not in run.stderr
 
 
-def test_analyze_rejects_missing_and_truncated_bags(tmp_path, mission):
+def test_analyze_reads_what_a_cut_bag_holds_and_says_what_was_cut(tmp_path, mission):
     import shutil
     _, out = mission
     run = subprocess.run([CLI, 'analyze', str(tmp_path / 'nope')], capture_output=True, text=True, timeout=60)
     assert run.returncode == 2 and 'no such bag' in run.stderr and 'Traceback' not in run.stderr
+    whole = json.loads(subprocess.run([CLI, 'analyze', str(out / 'bag'), '--json'], capture_output=True,
+                                      text=True, timeout=120).stdout)
+    assert whole['bag_damage'] is None
     broken = tmp_path / 'broken'
     shutil.copytree(out / 'bag', broken)
     mcap = next(broken.glob('*.mcap'))
     mcap.write_bytes(mcap.read_bytes()[: mcap.stat().st_size // 3])
-    run = subprocess.run([CLI, 'analyze', str(broken)], capture_output=True, text=True, timeout=60)
-    assert run.returncode == 2 and 'cannot read the bag' in run.stderr and 'Traceback' not in run.stderr
+    run = subprocess.run([CLI, 'analyze', str(broken), '--json'], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0 and 'Traceback' not in run.stderr, run.stderr
+    cut = json.loads(run.stdout)
+    assert 'bytes cut' in cut['bag_damage'] and 'not closed' in cut['bag_damage']
+    # a third of the file: about a third of the messages (chunks close every second of sim time,
+    # so the cut loses at most the last one), over the first part of the run
+    share = cut['message_counts']['/imu'] / whole['message_counts']['/imu']
+    assert 0.25 < share < 0.4 and 0.0 < cut['sim_time_s'] < whole['sim_time_s'], (share, cut['sim_time_s'])
+    text = subprocess.run([CLI, 'analyze', str(broken)], capture_output=True, text=True, timeout=120).stdout
+    assert text.startswith('bag damaged')
+    empty = tmp_path / 'empty'
+    empty.mkdir()
+    (empty / 'x.mcap').write_bytes(b'\x89MCAP0\r\n' + b'\x00' * 20)
+    run = subprocess.run([CLI, 'analyze', str(empty)], capture_output=True, text=True, timeout=60)
+    assert run.returncode == 2 and 'no complete chunk' in run.stderr and run.stderr.count('\n') == 1, run.stderr
+
+
+def test_recover_rebuilds_a_closed_bag_from_a_cut_one(tmp_path, mission):
+    import shutil
+    _, out = mission
+    bag = tmp_path / 'bag'
+    shutil.copytree(out / 'bag', bag)
+    (bag / 'metadata.yaml').unlink()
+    mcap = next(bag.glob('*.mcap'))
+    mcap.write_bytes(mcap.read_bytes()[: int(mcap.stat().st_size * 0.6)])
+    run = subprocess.run([CLI, 'recover', str(bag), '--json'], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    rec = json.loads(run.stdout)
+    assert rec['recovered'] and rec['messages'] > 1000 and (bag / 'metadata.yaml').exists()
+    assert (tmp_path / 'bag.unclosed').exists()
+    again = subprocess.run([CLI, 'recover', str(bag)], capture_output=True, text=True, timeout=120)
+    assert again.returncode == 0 and 'nothing to recover' in again.stdout
+    run = subprocess.run([CLI, 'analyze', str(bag), '--json'], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0 and json.loads(run.stdout)['bag_damage'] is None
 
 
 def test_a_sigkilled_orchestrator_leaves_no_node_running_and_a_closed_bag(tmp_path):
@@ -310,3 +359,26 @@ def test_a_nan_target_in_the_mission_file_is_refused(tmp_path):
     run = subprocess.run([CLI, 'mission', '--config', str(cfg), '--out', str(tmp_path / 'out')], capture_output=True,
                          text=True, timeout=60)
     assert run.returncode == 2 and 'target_x_m' in run.stderr and 'Traceback' not in run.stderr, run.stderr
+
+
+def test_a_sigkilled_recorder_fails_the_mission_by_name_and_its_bag_is_recovered(tmp_path):
+    proc, out = _start_mission(tmp_path)
+    try:
+        _read_until(proc, 'goal(s) queued', 120)
+        time.sleep(3.0)
+        pids = subprocess.run(['pgrep', '-f', f'lib/deprover_sim/bag_recorder .*{out}/params.yaml'],
+                              capture_output=True, text=True)
+        assert pids.stdout.split(), "the mission's bag_recorder process"
+        for pid in pids.stdout.split():
+            os.kill(int(pid), signal.SIGKILL)
+        rest, _ = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 1 and 'node bag_recorder died' in rest, rest
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['exit_code'] == 1 and summary['failed_node'] == 'bag_recorder'
+    assert (out / 'bag' / 'metadata.yaml').exists() and (out / 'bag.unclosed').exists(), 'salvaged'
+    run = subprocess.run([CLI, 'analyze', str(out / 'bag'), '--json'], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0 and json.loads(run.stdout)['message_counts']['/imu'] > 50, run.stderr
+    assert not _node_pids()

@@ -6,7 +6,8 @@ from __future__ import annotations
 
 from rosbags.highlevel import AnyReader
 
-from deprover_sim.recording.bag import TOPICS, BagWriter, cdr_stamp_ns, project_typestore, stamped_first
+from deprover_sim.recording.bag import ALL_TOPICS as TOPICS
+from deprover_sim.recording.bag import BagWriter, cdr_stamp_ns, project_typestore, stamped_first
 
 STORE = project_typestore()
 
@@ -55,3 +56,26 @@ def test_messages_are_logged_at_their_stamps_in_any_arrival_order(tmp_path):
         logged = sorted((t, c.topic) for c, t, _ in reader.messages())
     assert logged == [(1_000_000_500, '/clock'), (2_000_000_000, '/hop/_action/status'),
                       (2_000_000_000, '/temperature'), (5_000_000_000, '/clock')]
+
+
+def test_a_killed_writer_leaves_every_message_older_than_a_second_on_disk(tmp_path):
+    # 10 s of 50 Hz /temperature: at each moment the file (never closed) holds every message
+    # logged more than CHUNK_SPAN_NS before the newest, in complete chunks
+    from deprover_sim.recording.bag import CHUNK_SPAN_NS
+    from deprover_sim.recording.salvage import scan_mcap
+    bag = BagWriter(tmp_path / 'bag', {'/temperature': TOPICS['/temperature']}, STORE)
+    mcap = next((tmp_path / 'bag').glob('*.mcap'))
+    worst = 0
+    for i in range(500):
+        t_ns = i * 20_000_000
+        bag.record('/temperature', _serialize('sensor_msgs/msg/Temperature', sec=t_ns // 10**9, nsec=t_ns % 10**9))
+        on_disk = scan_mcap(mcap)
+        newest_on_disk = max((t for _, t, _ in on_disk.messages), default=-1)
+        assert not on_disk.closed and on_disk.readable_bytes <= on_disk.size_bytes
+        worst = max(worst, t_ns - newest_on_disk)
+    # the chunk closes with the first message a second after its first: at most a second open
+    assert worst == CHUNK_SPAN_NS, worst
+    bag.flush()                                   # the wall-clock flush: everything so far
+    assert len(scan_mcap(mcap).messages) == 500
+    bag.close()
+    assert scan_mcap(mcap).closed

@@ -44,12 +44,46 @@ def _register_mission(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--json', action='store_true')
     p.add_argument('--plots', metavar='DIR', help='write the mission plots here')
     p.set_defaults(func=_analyze)
+    p = sub.add_parser('recover', help='rebuild a closed bag from one whose recorder died (as ros2 bag reindex)')
+    p.add_argument('bag')
+    p.add_argument('--json', action='store_true')
+    p.set_defaults(func=_recover)
     p = sub.add_parser('replay', help='re-run a bag\'s sensor data through fresh onboard nodes; report differences')
     p.add_argument('bag')
     p.add_argument('--set', action='append', default=[], metavar='PARAM=VALUE',
                    help='override a thermal_controller parameter, e.g. theta_th1_deg=80 (repeatable)')
     p.add_argument('--json', action='store_true')
     p.set_defaults(func=_replay)
+
+
+def _recover(args: argparse.Namespace) -> int:
+    """Salvage every complete chunk of an unclosed bag into a closed one (exit 0), or say that
+    the bag is already closed (exit 0); exit 2 if nothing is readable."""
+    import json
+    from pathlib import Path
+
+    from deprover_sim.recording.bag import BagError
+    from deprover_sim.recording.salvage import salvage, scan_bag
+    bag = Path(args.bag)
+    if not bag.is_dir():
+        raise UsageError(f'{bag}: no such bag folder')
+    try:
+        scan = scan_bag(bag)
+        out = {'bag': str(bag), 'size_bytes': scan.size_bytes, 'readable_bytes': scan.readable_bytes,
+               'chunks': scan.chunks, 'damage': scan.damage(), 'recovered': False, 'messages': len(scan.messages)}
+        if scan.closed and (bag / 'metadata.yaml').exists():
+            text = f'{bag}: closed and complete ({len(scan.messages)} messages): nothing to recover'
+        else:
+            _, n = salvage(bag)
+            last = max(t for _, t, _ in scan.messages) / 1e9
+            out.update(recovered=True, messages=n, last_message_s=last, kept=str(bag.with_name(bag.name + '.unclosed')))
+            text = (f'{bag}: recovered {n} messages (up to t = {last:.3f} s) from {scan.chunks} complete chunks '
+                    f'into a closed bag; {scan.size_bytes - scan.readable_bytes:,} bytes were cut; the original is '
+                    f'kept as {out["kept"]}')
+    except (BagError, OSError) as err:
+        raise UsageError(str(err)) from None
+    print(json.dumps(out, indent=2) if args.json else text)
+    return 0
 
 
 def _replay(args: argparse.Namespace) -> int:

@@ -38,6 +38,7 @@ class Recording:
     attitude: list = field(default_factory=list)
     counts: dict = field(default_factory=dict)
     topics: dict = field(default_factory=dict)
+    damage: str | None = None                  # what a damaged bag lost (None: intact)
 
     def temperature_limits_k(self) -> tuple[float, float]:
         """(min, max) allowable temperature: what the controller reported, else its defaults."""
@@ -56,7 +57,7 @@ def read_bag(path: Path, topics: tuple[str, ...] | None = None) -> Recording:
     m = got.messages
     return Recording(truth=m.get('/truth/rover_state', []), states=m.get('/controller/state', []),
                      events=m.get('/events', []), commands=m.get('/deployment_cmd', []), pwm=m.get('/motor/pwm', []),
-                     attitude=m.get('/attitude', []), counts=got.counts, topics=got.topics)
+                     attitude=m.get('/attitude', []), counts=got.counts, topics=got.topics, damage=got.damage)
 
 
 def _state_name(state: int) -> str:
@@ -318,6 +319,7 @@ def analyze(path: Path) -> dict:
         'events_by_severity': dict(sorted(severities.items())),
         'controller_to_motor_latency': _latency(rec),
         'message_counts': dict(sorted(rec.counts.items())),
+        'bag_damage': rec.damage,
     }
 
 
@@ -407,7 +409,8 @@ def plot(path: Path, out_dir: Path) -> list[str]:
 def format_summary(s: dict) -> str:
     """The human-readable mission summary."""
     thermal = s.get('thermal_hops', 0)
-    lines = [f"hops completed        {s['hops_completed']} of {s['hops_commanded']} commanded"
+    lines = [f"bag damaged           {s['bag_damage']}; figures from what was read"] if s.get('bag_damage') else []
+    lines += [f"hops completed        {s['hops_completed']} of {s['hops_commanded']} commanded"
              + (f" + {thermal} thermal" if thermal else ''),
              f"distance travelled    {s['distance_travelled_m']:.3f} m in {s['sim_time_s']:.1f} s of sim time"]
     for h in s['hops']:

@@ -1,9 +1,13 @@
 """bag_recorder node: records every topic of the system to a rosbag2 bag (MCAP, version 9).
 
 Subscribes raw (serialized CDR, no deserialisation cost) to the topics of
-`deprover_sim.recording.bag.TOPICS` (the ICD topics and the Hop action's) and logs each message at its own stamp (`BagWriter.record`).
+`deprover_sim.recording.bag.TOPICS` (the ICD topics; the Hop action's hidden ones with
+`include_hidden_topics`) and logs each message at its own stamp (`BagWriter.record`).
 On SIGINT/SIGTERM, or when the node is destroyed, the bag is closed valid with everything
-received so far (metadata.yaml written). It never overwrites an existing bag.
+received so far (metadata.yaml written). Killed outright (SIGKILL), it leaves complete chunks up
+to the last second (of sim time: `BagWriter`; of wall time: a steady-clock timer flushes the
+open chunk every FLUSH_PERIOD_S), which `scripts/deprover recover` turns into a closed bag. It
+never overwrites an existing bag.
 Parameter `bag_path` (required): the bag folder to create.
 """
 from __future__ import annotations
@@ -12,13 +16,15 @@ import importlib
 from dataclasses import dataclass
 from pathlib import Path
 
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from deprover_control.nodes.common import EVENT_QOS, Health, ParameterError, declare, reject_unknown_parameters, run_node
 from deprover_control.params import spec
-from deprover_sim.recording.bag import TOPICS, BagError, BagWriter
+from deprover_sim.recording.bag import HIDDEN_TOPICS, TOPICS, BagError, BagWriter
 
+FLUSH_PERIOD_S = 1.0   # wall time between flushes of the open chunk (steady clock, not sim time)
 DEPTH = 200        # deep queues: the recorder must keep every message even when it falls a little behind
 DEEP_STATE_QOS = QoSProfile(depth=DEPTH, reliability=ReliabilityPolicy.RELIABLE,
                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -30,6 +36,8 @@ QOS = {'state': DEEP_STATE_QOS, 'command': DEEP_COMMAND_QOS, 'event': EVENT_QOS,
 class RecorderSettings:
     bag_path: str = spec('', 'the bag folder to create (required; it must not exist)')
     reliable_sensors: bool = spec(True, 'sensor subscriptions reliable, as the system (lockstep)')
+    include_hidden_topics: bool = spec(False, "also record the Hop action's hidden topics (/hop/_action/*), "
+                                              'as rosbag2 --include-hidden-topics')
 
 
 def _msg_class(ros_type: str):
@@ -49,16 +57,19 @@ class BagRecorderNode(Node):
         if not s.bag_path:
             raise ParameterError('parameter bag_path is required: the bag folder to create (it must not exist)')
         try:
-            self.bag = BagWriter(Path(s.bag_path))
+            self.topics = {**TOPICS, **(HIDDEN_TOPICS if s.include_hidden_topics else {})}
+            self.bag = BagWriter(Path(s.bag_path), self.topics)
         except (BagError, OSError) as err:
             raise ParameterError(f'parameter bag_path = {s.bag_path!r}: {err}') from err
         sensor = QoSProfile(depth=DEPTH, reliability=ReliabilityPolicy.RELIABLE if s.reliable_sensors
                             else ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
         qos = dict(QOS, sensor=sensor)
         self.health = Health(self)
-        for topic, (ros_type, kind) in TOPICS.items():
+        for topic, (ros_type, kind) in self.topics.items():
             self.create_subscription(_msg_class(ros_type), topic, self._writer(topic), qos[kind], raw=True)
-        self.get_logger().info(f'recording {len(TOPICS)} topics to {s.bag_path}')
+        # wall clock on purpose: it decides only when data reaches the disk, never what is recorded
+        self.create_timer(FLUSH_PERIOD_S, self.bag.flush, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info(f'recording {len(self.topics)} topics to {s.bag_path}')
 
     def _writer(self, topic: str):
         def write(data: bytes) -> None:

@@ -15,12 +15,16 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from deprover_sim import icd
 
-# topic -> (ROS type, QoS class): every ICD topic, plus the Hop action's feedback and status
+# topic -> (ROS type, QoS class): every ICD topic, recorded by default
 TOPICS: dict[str, tuple[str, str]] = {t.name: (t.type, t.qos) for t in icd.TOPICS}
-TOPICS.update({
+# the Hop action's hidden topics: recorded only when asked (recorder parameter
+# include_hidden_topics), as rosbag2 does; their generated type names are not valid message
+# names for every decoder. The hop's progress is on ordinary topics: /controller/state, /events.
+HIDDEN_TOPICS: dict[str, tuple[str, str]] = {
     '/hop/_action/feedback': ('deprover_msgs/action/Hop_FeedbackMessage', 'command'),
     '/hop/_action/status': ('action_msgs/msg/GoalStatusArray', 'status'),
-})
+}
+ALL_TOPICS: dict[str, tuple[str, str]] = {**TOPICS, **HIDDEN_TOPICS}
 
 
 class BagError(RuntimeError):
@@ -125,8 +129,16 @@ class TopicCount:
     count: int = 0
 
 
+CHUNK_SPAN_NS = 1_000_000_000     # a chunk is closed and flushed once it spans this much log time
+
+
 class BagWriter:
-    """Open a new MCAP bag; `write(topic, t_ns, cdr_bytes)`; `close()` (idempotent)."""
+    """Open a new MCAP bag; `write(topic, t_ns, cdr_bytes)`; `close()` (idempotent).
+
+    Crash-safe: a chunk is closed and flushed to the file once its messages span CHUNK_SPAN_NS
+    of log (sim) time, and by `flush()` (the recorder calls it every second of wall time), so a
+    writer killed at any moment leaves complete chunks up to the last second; `salvage` and
+    `scripts/deprover recover` rebuild a closed bag from them."""
 
     def __init__(self, path: Path, topics: dict[str, tuple[str, str]] = TOPICS, typestore=None) -> None:
         self.path = Path(path)
@@ -149,6 +161,7 @@ class BagWriter:
         self.stamped = {topic: stamped_first(store, msgtype) for topic, (msgtype, _) in topics.items()}
         self.latest_stamp_ns = 0
         self.closed = False
+        self._storage().bio.flush()            # the file's header on disk at once
 
     def record(self, topic: str, data: bytes) -> None:
         """Write one received message, logged at its own stamp (sim time: the same log times on
@@ -166,6 +179,23 @@ class BagWriter:
             return
         self.writer.write(self.connections[topic], int(t_ns), data)
         self.counts[topic].count += 1
+        chunk = self._storage().chunk
+        if chunk.message_end_time - chunk.message_start_time >= CHUNK_SPAN_NS:
+            self.flush()
+
+    def _storage(self):
+        # rosbags' MCAP writer (rosbags pinned in requirements.txt): its open chunk and file
+        return self.writer.storage
+
+    def flush(self) -> None:
+        """Close the open chunk (if it holds a message) and push the file to the OS, so that it
+        survives the process."""
+        if self.closed:
+            return
+        storage = self._storage()
+        if storage.chunk.msgs:
+            storage.close_chunk()
+        storage.bio.flush()
 
     def close(self) -> None:
         if not self.closed:
