@@ -163,21 +163,26 @@ def _read_until(proc: subprocess.Popen, text: str, timeout: float) -> str:
     raise AssertionError(f'{text!r} not seen; output so far:\n{seen}')
 
 
-def test_a_node_killed_mid_mission_leaves_a_valid_bag_and_names_the_node(tmp_path):
-    proc, out = _start_mission(tmp_path)
+def _kill_mid_mission(tmp: Path, executable: str, after_s: float) -> tuple[subprocess.Popen, str, Path]:
+    """Start a mission, SIGKILL its `executable` (package/name) after_s past the goals; (proc, output, out)."""
+    proc, out = _start_mission(tmp)
     try:
         _read_until(proc, 'goal(s) queued', 120)
-        time.sleep(2.0)
-        # this mission's driver only (its params file is in `out`): never another run's
-        pids = subprocess.run(['pgrep', '-f', f'lib/deprover_control/motor_driver .*{out}/params.yaml'],
-                              capture_output=True, text=True)
-        assert pids.stdout.split(), 'the mission\'s motor_driver process'
+        time.sleep(after_s)
+        # this mission's process only (its params file is in `out`): never another run's
+        pids = subprocess.run(['pgrep', '-f', f'lib/{executable} .*{out}/params.yaml'], capture_output=True, text=True)
+        assert pids.stdout.split(), f"the mission's {executable} process"
         for pid in pids.stdout.split():
             os.kill(int(pid), signal.SIGKILL)
         rest, _ = proc.communicate(timeout=120)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
+    return proc, rest, out
+
+
+def test_a_node_killed_mid_mission_leaves_a_valid_bag_and_names_the_node(tmp_path):
+    proc, rest, out = _kill_mid_mission(tmp_path, 'deprover_control/motor_driver', 2.0)
     assert proc.returncode == 1
     assert 'node motor_driver died' in rest
     run = subprocess.run([CLI, 'analyze', str(out / 'bag'), '--json'], capture_output=True, text=True, timeout=120)
@@ -362,19 +367,7 @@ def test_a_nan_target_in_the_mission_file_is_refused(tmp_path):
 
 
 def test_a_sigkilled_recorder_fails_the_mission_by_name_and_its_bag_is_recovered(tmp_path):
-    proc, out = _start_mission(tmp_path)
-    try:
-        _read_until(proc, 'goal(s) queued', 120)
-        time.sleep(3.0)
-        pids = subprocess.run(['pgrep', '-f', f'lib/deprover_sim/bag_recorder .*{out}/params.yaml'],
-                              capture_output=True, text=True)
-        assert pids.stdout.split(), "the mission's bag_recorder process"
-        for pid in pids.stdout.split():
-            os.kill(int(pid), signal.SIGKILL)
-        rest, _ = proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
+    proc, rest, out = _kill_mid_mission(tmp_path, 'deprover_sim/bag_recorder', 3.0)
     assert proc.returncode == 1 and 'node bag_recorder died' in rest, rest
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['exit_code'] == 1 and summary['failed_node'] == 'bag_recorder'
