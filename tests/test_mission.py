@@ -50,6 +50,9 @@ def test_short_mission_runs_through_the_orchestrator(mission):
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['hops_completed'] == 1 and summary['hops'][0]['landed_closed']
     assert summary['landings_open'] == 0
+    domain = summary['ros_domain_id']
+    assert f'on ROS domain {domain} (to look at it: source scripts/env.sh; ROS_DOMAIN_ID={domain} ros2 topic list)' \
+        in run.stdout
     # the estimator's resting class before the hop (sensors only) agrees with the truth
     first = summary['hops'][0]
     assert first['resting_attitude_before'] == first['resting_attitude_truth'] == 'UPRIGHT'
@@ -163,12 +166,15 @@ def _read_until(proc: subprocess.Popen, text: str, timeout: float) -> str:
     raise AssertionError(f'{text!r} not seen; output so far:\n{seen}')
 
 
-def _kill_mid_mission(tmp: Path, executable: str, after_s: float) -> tuple[subprocess.Popen, str, Path]:
-    """Start a mission, SIGKILL its `executable` (package/name) after_s past the goals; (proc, output, out)."""
+def _kill_mid_mission(tmp: Path, executable: str, after_s: float, look=None) -> tuple[subprocess.Popen, str, Path]:
+    """Start a mission, SIGKILL its `executable` (package/name) after_s past the goals (first
+    calling look(output so far), if given); (proc, output, out)."""
     proc, out = _start_mission(tmp)
     try:
-        _read_until(proc, 'goal(s) queued', 120)
+        seen = _read_until(proc, 'goal(s) queued', 120)
         time.sleep(after_s)
+        if look is not None:
+            look(seen)
         # this mission's process only (its params file is in `out`): never another run's
         pids = subprocess.run(['pgrep', '-f', f'lib/{executable} .*{out}/params.yaml'], capture_output=True, text=True)
         assert pids.stdout.split(), f"the mission's {executable} process"
@@ -366,8 +372,16 @@ def test_a_nan_target_in_the_mission_file_is_refused(tmp_path):
     assert run.returncode == 2 and 'target_x_m' in run.stderr and 'Traceback' not in run.stderr, run.stderr
 
 
+def _topics_on_the_printed_domain(seen: str) -> None:
+    # what the mission prints is enough to look at it: every ICD topic is listed
+    domain = re.search(r'ROS_DOMAIN_ID=(\d+) ros2 topic list', seen).group(1)
+    listed = subprocess.run(['bash', '-c', f'source {REPO}/scripts/env.sh >/dev/null && '
+                             f'ROS_DOMAIN_ID={domain} ros2 topic list'], capture_output=True, text=True, timeout=60)
+    assert listed.returncode == 0 and set(TOPICS) <= set(listed.stdout.split()), listed.stdout
+
+
 def test_a_sigkilled_recorder_fails_the_mission_by_name_and_its_bag_is_recovered(tmp_path):
-    proc, rest, out = _kill_mid_mission(tmp_path, 'deprover_sim/bag_recorder', 3.0)
+    proc, rest, out = _kill_mid_mission(tmp_path, 'deprover_sim/bag_recorder', 1.0, look=_topics_on_the_printed_domain)
     assert proc.returncode == 1 and 'node bag_recorder died' in rest, rest
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['exit_code'] == 1 and summary['failed_node'] == 'bag_recorder'

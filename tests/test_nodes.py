@@ -416,3 +416,21 @@ def test_realtime_clock_mode_paces_sim_time_to_the_wall():
         assert 0.7 < rate < 1.1, f'sim/wall = {rate:.2f}'
     finally:
         h.close()
+
+
+@pytest.mark.parametrize('package, node, some_parameter', [
+    ('deprover_sim', 'plant', 'lockstep_timeout_s'), ('deprover_sim', 'bag_recorder', 'include_hidden_topics'),
+    ('deprover_control', 'thermal_controller', 'theta_th1_deg'), ('deprover_control', 'motor_driver', 'k_pos_per_s'),
+    ('deprover_control', 'attitude_estimator', 'gyro_noise_std'), ('deprover_sim', 'composed', None),
+])
+def test_ros2_run_help_prints_the_usage_and_parameters_without_starting_the_node(package, node, some_parameter):
+    import subprocess
+    from pathlib import Path
+    repo = Path(__file__).resolve().parents[1]
+    out = subprocess.run(['bash', '-c', f'source {repo}/scripts/env.sh >/dev/null && ros2 run {package} {node} --help'],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.startswith(f'usage: ros2 run') and node in out.stdout.splitlines()[0]
+    assert 'WARN' not in out.stderr and 'lockstep' not in out.stderr, 'it did not start'
+    if some_parameter:
+        assert f'\n  {some_parameter} = ' in out.stdout

@@ -40,9 +40,12 @@ class EstimatorNodeSettings:
 
 
 class AttitudeEstimatorNode(Node):
+    # the config classes whose parameters it declares (also listed by --help)
+    PARAMETERS = (EstimatorConfig, RoverDescription, EstimatorNodeSettings)
+
     def __init__(self, **kwargs) -> None:
         super().__init__('attitude_estimator', **kwargs)
-        reject_unknown_parameters(self, EstimatorConfig, RoverDescription, EstimatorNodeSettings)
+        reject_unknown_parameters(self, *self.PARAMETERS)
         rover = declare(self, RoverDescription)
         self.core = AttitudeEstimatorCore(declare(self, EstimatorConfig, rover=rover))
         settings = declare(self, EstimatorNodeSettings)
@@ -111,7 +114,7 @@ class AttitudeEstimatorNode(Node):
 
 
 def main(args=None) -> int:
-    return run_node(AttitudeEstimatorNode, args)
+    return run_node(AttitudeEstimatorNode, args, usage=__doc__, parameters=AttitudeEstimatorNode.PARAMETERS)
 
 
 if __name__ == '__main__':

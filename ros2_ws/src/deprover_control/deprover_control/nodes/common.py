@@ -206,6 +206,24 @@ def _spin_maybe_profiled(executor, nodes: list[Node]) -> None:
         profile.dump_stats(os.path.join(folder, f'{names}-{os.getpid()}.prof'))
 
 
+def usage_text(name: str, usage: str, parameters: tuple) -> str:
+    """`ros2 run <pkg> <name> --help`: what the node is and every parameter it declares."""
+    lines = [f'usage: ros2 run <package> {name} [--ros-args -p NAME:=VALUE ... | --params-file FILE]', '',
+             (usage or '').strip(), '', 'parameters (name, default, unit, range: meaning):']
+    for cls in parameters:
+        for _, s in specs(cls):
+            unit = f' {s.unit}' if s.unit else ''
+            lines.append(f'  {s.name} = {s.default!r}{unit}, {s.range_text()}: {s.description}')
+    return '\n'.join(lines)
+
+
+def asks_for_help(args) -> bool:
+    """-h / --help among the node's own arguments (before --ros-args)."""
+    argv = list(sys.argv[1:] if args is None else args)
+    own = argv[:argv.index('--ros-args')] if '--ros-args' in argv else argv
+    return '-h' in own or '--help' in own
+
+
 def run_nodes(factories: list[Callable[[], Node]], args=None) -> int:
     """The standard main() of one or several nodes in one process: init, build (parameter
     errors exit 2), spin on one executor, clean shutdown (nodes destroyed in reverse order)."""
@@ -241,6 +259,18 @@ def run_nodes(factories: list[Callable[[], Node]], args=None) -> int:
             rclpy.shutdown()
 
 
-def run_node(factory: Callable[[], Node], args=None) -> int:
-    """The standard main() of one node."""
+def run_node(factory: Callable[[], Node], args=None, usage: str = '', parameters: tuple = ()) -> int:
+    """The standard main() of one node; `--help` prints its usage and parameters and exits 0
+    without starting it."""
+    if asks_for_help(args):
+        name = getattr(factory, '__name__', 'node')
+        print(usage_text(_node_executable(name), usage, parameters))
+        return 0
     return run_nodes([factory], args)
+
+
+def _node_executable(class_name: str) -> str:
+    """PlantNode -> plant, AttitudeEstimatorNode -> attitude_estimator (the executables' names)."""
+    import re
+    stem = class_name[:-4] if class_name.endswith('Node') else class_name
+    return re.sub(r'(?<!^)(?=[A-Z])', '_', stem).lower()

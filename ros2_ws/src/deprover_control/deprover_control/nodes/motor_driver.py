@@ -36,9 +36,12 @@ class DriverNodeSettings:
 
 
 class MotorDriverNode(Node):
+    # the config classes whose parameters it declares (also listed by --help)
+    PARAMETERS = (DriverConfig, MotorModel, DriverNodeSettings)
+
     def __init__(self, **kwargs) -> None:
         super().__init__('motor_driver', **kwargs)
-        reject_unknown_parameters(self, DriverConfig, MotorModel, DriverNodeSettings)
+        reject_unknown_parameters(self, *self.PARAMETERS)
         motor = declare(self, MotorModel)
         self.core = MotorDriverCore(declare(self, DriverConfig, motor=motor))
         settings = declare(self, DriverNodeSettings)
@@ -92,7 +95,7 @@ class MotorDriverNode(Node):
 
 
 def main(args=None) -> int:
-    return run_node(MotorDriverNode, args)
+    return run_node(MotorDriverNode, args, usage=__doc__, parameters=MotorDriverNode.PARAMETERS)
 
 
 if __name__ == '__main__':

@@ -54,9 +54,12 @@ class ControllerNodeSettings:
 
 
 class ThermalControllerNode(Node):
+    # the config classes whose parameters it declares (also listed by --help)
+    PARAMETERS = (ControllerConfig, RoverDescription, TraverseConfig, ControllerNodeSettings)
+
     def __init__(self, **kwargs) -> None:
         super().__init__('thermal_controller', **kwargs)
-        reject_unknown_parameters(self, ControllerConfig, RoverDescription, TraverseConfig, ControllerNodeSettings)
+        reject_unknown_parameters(self, *self.PARAMETERS)
         rover = declare(self, RoverDescription)
         traverse = declare(self, TraverseConfig)
         self.core = ThermalControllerCore(declare(self, ControllerConfig, rover=rover, traverse=traverse))
@@ -264,7 +267,7 @@ class ThermalControllerNode(Node):
 
 
 def main(args=None) -> int:
-    return run_node(ThermalControllerNode, args)
+    return run_node(ThermalControllerNode, args, usage=__doc__, parameters=ThermalControllerNode.PARAMETERS)
 
 
 if __name__ == '__main__':

@@ -235,6 +235,7 @@ class Mission:
         self.logs: dict[str, object] = {}
         self.interrupted = False
         self.failed_node: str | None = None
+        self.domain_id: int | None = None            # the leased ROS domain (printed, in the summary)
         self.ticking_since = math.nan      # wall clock at /mission/start
         self.tick_wall_s: float | None = None   # wall time from the first tick to the sim-time limit
 
@@ -321,6 +322,9 @@ class Mission:
             raise UsageError(f'{self.bag} exists: refusing to overwrite a recorded mission (choose another --out)')
         self.out.mkdir(parents=True, exist_ok=True)
         lease = DomainLease()
+        self.domain_id = lease.domain_id
+        self.say(f'[mission] on ROS domain {lease.domain_id} (to look at it: source scripts/env.sh; '
+                 f'ROS_DOMAIN_ID={lease.domain_id} ros2 topic list)')
         old_int = signal.signal(signal.SIGINT, self._on_sigint)
         old_term = signal.signal(signal.SIGTERM, self._on_sigint)
         code, why = 0, 'mission complete'
@@ -364,7 +368,7 @@ class Mission:
             summary.update({'mission': self.cfg.name, 'exit_code': code, 'end_reason': why,
                             'failed_node': self.failed_node, 'wall_time_s': wall,
                             'real_time_factor': summary.get('sim_time_s', sim_s) / wall if wall > 0 else None,
-                            'bag': str(self.bag),
+                            'bag': str(self.bag), 'ros_domain_id': self.domain_id,
                             'tick_wall_s': self.tick_wall_s, 'composed': self.cfg.composed,
                             'ticks_per_s': (summary.get('message_counts', {}).get('/imu', 0) / self.tick_wall_s
                                             if self.tick_wall_s else None)})

@@ -50,9 +50,12 @@ def _msg_class(ros_type: str):
 
 
 class BagRecorderNode(Node):
+    # the config classes whose parameters it declares (also listed by --help)
+    PARAMETERS = (RecorderSettings,)
+
     def __init__(self, **kwargs) -> None:
         super().__init__('bag_recorder', **kwargs)
-        reject_unknown_parameters(self, RecorderSettings)
+        reject_unknown_parameters(self, *self.PARAMETERS)
         s = declare(self, RecorderSettings)
         if not s.bag_path:
             raise ParameterError('parameter bag_path is required: the bag folder to create (it must not exist)')
@@ -85,7 +88,7 @@ class BagRecorderNode(Node):
 
 
 def main(args=None) -> int:
-    return run_node(BagRecorderNode, args)   # SIGINT and SIGTERM close the bag
+    return run_node(BagRecorderNode, args, usage=__doc__, parameters=BagRecorderNode.PARAMETERS)   # SIGINT and SIGTERM close the bag
 
 
 if __name__ == '__main__':

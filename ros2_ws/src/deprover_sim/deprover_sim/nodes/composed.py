@@ -11,7 +11,7 @@ from __future__ import annotations
 import sys
 
 from deprover_control.nodes.attitude_estimator import AttitudeEstimatorNode
-from deprover_control.nodes.common import run_nodes
+from deprover_control.nodes.common import asks_for_help, run_nodes
 from deprover_control.nodes.motor_driver import MotorDriverNode
 from deprover_control.nodes.thermal_controller import ThermalControllerNode
 from deprover_sim.nodes.bag_recorder import BagRecorderNode
@@ -22,6 +22,11 @@ ONBOARD = [AttitudeEstimatorNode, ThermalControllerNode, MotorDriverNode]
 
 
 def main(args=None) -> int:
+    if asks_for_help(args):
+        print(f'usage: ros2 run deprover_sim composed [--no-recorder] [--ros-args --params-file FILE]\n\n'
+              f'{__doc__.strip()}\n\nIts nodes\' parameters: ros2 run <package> <node> --help, or '
+              f'scripts/deprover parameters.')
+        return 0
     argv = sys.argv if args is None else args
     with_recorder = '--no-recorder' not in argv
     argv = [a for a in argv if a != '--no-recorder']

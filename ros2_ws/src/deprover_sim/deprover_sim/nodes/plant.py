@@ -71,9 +71,12 @@ def _body(b) -> BodyState2D:
 
 
 class PlantNode(Node):
+    # the config classes whose parameters it declares (also listed by --help)
+    PARAMETERS = (PlantParams, RoverDescription, MotorModel, PlantNodeSettings)
+
     def __init__(self, **kwargs) -> None:
         super().__init__('plant', **kwargs)
-        reject_unknown_parameters(self, PlantParams, RoverDescription, MotorModel, PlantNodeSettings)
+        reject_unknown_parameters(self, *self.PARAMETERS)
         rover = declare(self, RoverDescription)
         motor = declare(self, MotorModel)
         world = declare(self, PlantParams)
@@ -237,7 +240,7 @@ class PlantNode(Node):
 
 
 def main(args=None) -> int:
-    return run_node(PlantNode, args)
+    return run_node(PlantNode, args, usage=__doc__, parameters=PlantNode.PARAMETERS)
 
 
 if __name__ == '__main__':
