@@ -226,11 +226,15 @@ def _cli(*args: str) -> subprocess.CompletedProcess:
 
 
 @pytest.mark.parametrize('args, message', [
-    (['--mass', '-1'], 'mass = -1.0 kg is outside the allowed range (0, inf)'),
+    (['--mass', '-1'], 'mass = -1.0 kg is outside the allowed range [0.001, 10000]'),
+    (['--mass', '1e30'], 'mass = 1e+30 kg is outside the allowed range [0.001, 10000]'),
     (['--torque', '-0.1'], 'torque = -0.1 N m is outside the allowed range [0, 100)'),
-    (['--ratio-h', '1.2'], 'ratio_h = 1.2 is outside the allowed range (0, 1)'),
-    (['--ratio-h', 'nan'], 'ratio_h = nan is outside the allowed range (0, 1)'),
-    (['--gravity-g', '0'], 'gravity_g = 0.0 g0 is outside the allowed range (0, inf)'),
+    (['--ratio-h', '1.2'], 'ratio_h = 1.2 is outside the allowed range [0.005, 0.98]'),
+    (['--ratio-h', '0.999'], 'ratio_h = 0.999 is outside the allowed range [0.005, 0.98]'),
+    (['--ratio-h', '1e-9'], 'ratio_h = 1e-09 is outside the allowed range [0.005, 0.98]'),
+    (['--ratio-h', 'nan'], 'ratio_h = nan is outside the allowed range [0.005, 0.98]'),
+    (['--gravity-g', '0'], 'gravity_g = 0.0 g0 is outside the allowed range [1e-08, 100]'),
+    (['--gravity-g', '1e-12'], 'gravity_g = 1e-12 g0 is outside the allowed range [1e-08, 100]'),
 ])
 def test_hop_command_rejects_non_physical_parameters(args, message):
     out = _cli('hop', *args)
@@ -298,3 +302,14 @@ def test_commands_refuse_out_of_range_options_in_one_line(args, message):
     out = _cli(*args)
     assert out.returncode == 2, out.stderr
     assert message in out.stderr and out.stderr.count('\n') == 1, out.stderr
+
+
+
+@pytest.mark.parametrize('args', [['--ratio-h', '0.005'], ['--ratio-h', '0.98'], ['--mass', '1e4'],
+                                  ['--gravity-g', '100'], ['--width', '1e-4']])
+def test_the_ends_of_the_stated_hop_ranges_give_an_answer(args):
+    # measured: 0.7-5 s each (the slowest in-range ends, 1 g and 1e-8 g0, take 11 and 3.4 s)
+    out = _cli('hop', '--json', *args)
+    assert out.returncode == 0, out.stderr
+    import json
+    assert isinstance(json.loads(out.stdout)['hopped'], bool)

@@ -21,28 +21,32 @@ def add_rover_args(p: argparse.ArgumentParser) -> None:
     p.add_argument('--torque', type=float, default=TABLE2['torque'], metavar='NM',
                    help='constant hinge torque until lift-off [N m] (Table 2: 1e-3)')
     p.add_argument('--ratio-h', type=float, default=TABLE2['ratio_h'], metavar='X',
-                   help='height of A / total height, in (0, 1) (Table 2: 0.2)')
+                   help='height of A / total height, in [0.005, 0.98] (Table 2: 0.2)')
     p.add_argument('--aspect', type=float, default=None, metavar='X',
                    help='aspect ratio h/r at the mass and density of --width/--height (default: as given)')
     p.add_argument('--gravity-g', type=float, default=TABLE2['gravity_g'], metavar='X',
-                   help='gravity in multiples of g0 = 9.80665 m/s^2 (Table 2: 1e-4)')
+                   help='gravity in multiples of g0 = 9.80665 m/s^2, in [1e-8, 100] (Table 2: 1e-4)')
     p.add_argument('--deploy', choices=('A', 'B'), default='A',
                    help='A: B on the ground, A swings; B: rover reversed, B swings')
-    p.add_argument('--mass', type=float, default=TABLE2['mass'], metavar='KG', help='total mass [kg] (1.2)')
+    p.add_argument('--mass', type=float, default=TABLE2['mass'], metavar='KG', help='total mass [kg], in [0.001, 10000] (1.2)')
     p.add_argument('--width', type=float, default=TABLE2['width'], metavar='M', help='width r [m] (0.12)')
     p.add_argument('--height', type=float, default=TABLE2['height'], metavar='M', help='total height h [m] (0.12)')
 
 
+# What the hop simulation answers in bounded time (each end measured: 0.7-37 s). Beyond them a
+# part becomes massless or the flight endless: ratio_h -> 0 or 1 (a massless lid or body), a
+# mass below 1 g (the contact's time scale collapses the integrator's step), gravity below
+# 1e-8 g0 (days of flight); above, nothing moves, stiffly.
+HOP_RANGES = {'torque': (0.0, 100.0, 'N m'), 'ratio_h': (0.005, 0.98, ''), 'gravity_g': (1e-8, 100.0, 'g0'),
+              'mass': (1e-3, 1e4, 'kg'), 'width': (1e-4, 100.0, 'm'), 'height': (1e-4, 100.0, 'm'),
+              'aspect': (0.01, 100.0, '(h/r)')}
+
+
 def rover_params(args: argparse.Namespace):
     from deprover_sim.hop.studies import RoverParams
-    check_range('torque', args.torque, 0.0, 100.0, 'N m', lo_open=False)
-    check_range('ratio_h', args.ratio_h, 0.0, 1.0)
-    check_positive('gravity_g', args.gravity_g, 'g0')
-    check_positive('mass', args.mass, 'kg')
-    check_positive('width', args.width, 'm')
-    check_positive('height', args.height, 'm')
-    if args.aspect is not None:
-        check_positive('aspect', args.aspect, '(h/r)')
+    check_range('torque', args.torque, *HOP_RANGES['torque'], lo_open=False)
+    for name in ('ratio_h', 'gravity_g', 'mass', 'width', 'height') + (('aspect',) if args.aspect is not None else ()):
+        check_range(name, getattr(args, name), *HOP_RANGES[name], lo_open=False, hi_open=False)
     return RoverParams(torque_nm=args.torque, ratio_h=args.ratio_h, aspect=args.aspect, gravity_g=args.gravity_g,
                        deploy=args.deploy, mass_kg=args.mass, width_m=args.width, height_m=args.height)
 

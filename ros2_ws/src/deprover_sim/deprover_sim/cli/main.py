@@ -11,7 +11,7 @@ import re
 import sys
 from collections.abc import Callable, Sequence
 
-from deprover_sim.errors import UsageError
+from deprover_sim.errors import SimulationError, UsageError
 
 Register = Callable[[argparse._SubParsersAction], None]
 NEGATIVE_NUMBER = re.compile(r'^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|nan)$', re.IGNORECASE)
@@ -167,6 +167,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except UsageError as err:
         print(f'deprover {args.command}: error: {err}', file=sys.stderr)
         return 2
+    except SimulationError as err:
+        # an input inside its stated range that the integrator could not take: a named failure
+        print(f'deprover {args.command}: the simulation failed: {err} (an input inside its stated range should '
+              f'simulate: please report it)', file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print(f'deprover {args.command}: interrupted', file=sys.stderr)
         return 130
