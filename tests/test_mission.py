@@ -389,3 +389,24 @@ def test_a_sigkilled_recorder_fails_the_mission_by_name_and_its_bag_is_recovered
     run = subprocess.run([CLI, 'analyze', str(out / 'bag'), '--json'], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0 and json.loads(run.stdout)['message_counts']['/imu'] > 50, run.stderr
     assert not _node_pids()
+
+
+def test_the_fault_campaign_names_every_fault_and_leaves_nothing_running(tmp_path):
+    # three rows of `scripts/deprover faults` (the whole campaign, 14 rows, is in the README):
+    # a hung node, a sensor gone silent, a dropped motor command
+    work = tmp_path / 'faults'
+    run = subprocess.run([CLI, 'faults', '--json', '--out', str(work), '--only', 'stop_attitude_estimator',
+                          '--only', 'stale_sensor', '--only', 'dropped_motor_command'],
+                         capture_output=True, text=True, timeout=600)
+    result = json.loads(run.stdout)
+    rows = {r['fault']: r for r in result['rows']}
+    assert run.returncode == 0 and result['passed'] == result['total'] == 3, json.dumps(result, indent=1)
+    assert rows['stop attitude_estimator']['failed_node'] == 'attitude_estimator'
+    assert rows['stale sensor (/temperature silent)']['failed_node'] == 'plant'
+    assert rows['dropped motor command']['failed_node'] == 'thermal_controller'
+    for row in rows.values():
+        assert row['exit_code'] == 1 and row['safe'] and row['bag_readable'] and row['orphans'] == 0
+    assert json.loads((work / 'faults.json').read_text()) == result
+    assert not _node_pids()
+    bad = subprocess.run([CLI, 'faults', '--only', 'warp_core_breach'], capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and 'is not a fault' in bad.stderr

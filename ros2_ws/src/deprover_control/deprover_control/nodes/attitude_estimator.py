@@ -20,8 +20,8 @@ from sensor_msgs.msg import Imu, JointState
 
 from deprover_control.estimator import AttitudeEstimatorCore, EstimatorConfig
 from deprover_control.events import lockstep_timeout
-from deprover_control.nodes.common import (STATE_QOS, Health, declare, reject_unknown_parameters, run_node,
-                                           sensor_qos, to_ns, to_stamp)
+from deprover_control.nodes.common import (STATE_QOS, Health, declare, publisher_qos, reject_unknown_parameters,
+                                           run_node, sensor_qos, to_ns, to_stamp)
 from deprover_control.params import spec
 from deprover_control.rover import RoverDescription
 from deprover_control.ticks import Tick, TickAssembler, sample_due
@@ -55,7 +55,7 @@ class AttitudeEstimatorNode(Node):
             'rejected_samples': str(self.last.rejected_samples), 'phase': self.last.phase.name})
         self.last_ns: int | None = None          # stamp of the last tick processed
         self.health.stamp_fn = lambda: self.last_ns or 0
-        self.pub = self.create_publisher(AttitudeEstimate, '/attitude', STATE_QOS)
+        self.pub = self.create_publisher(AttitudeEstimate, '/attitude', publisher_qos(STATE_QOS))
         qos = sensor_qos(settings.reliable_sensors)
         self.create_subscription(Imu, '/imu', self.on_imu, qos)
         self.create_subscription(ContactSwitches, '/contact_switches', self.on_contact, qos)

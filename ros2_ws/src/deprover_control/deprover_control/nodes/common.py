@@ -37,6 +37,18 @@ RELIABLE_SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reli
                                  durability=DurabilityPolicy.VOLATILE)
 
 
+# the samples a publisher keeps until every reliable reader has them: lockstep paces the onboard
+# readers, but the recorder may fall behind under load, and a writer that keeps 1 (state) or 10
+# samples overwrote what it had not yet delivered (a rerun's bag missed a few messages)
+WRITER_DEPTH = 1000
+
+
+def publisher_qos(qos: QoSProfile) -> QoSProfile:
+    """The QoS a publisher of this class offers: the same, keeping at least WRITER_DEPTH samples."""
+    return QoSProfile(history=qos.history, depth=max(qos.depth, WRITER_DEPTH), reliability=qos.reliability,
+                      durability=qos.durability)
+
+
 class ParameterError(ValueError):
     """A node parameter is invalid: the message names it and the allowed range."""
 
@@ -114,8 +126,8 @@ class Health:
         from rclpy.clock import Clock, ClockType
         clock = clock or Clock(clock_type=ClockType.STEADY_TIME)
         self.node = node
-        self.events = node.create_publisher(Event, '/events', EVENT_QOS)
-        self.diag = node.create_publisher(DiagnosticArray, '/diagnostics', COMMAND_QOS)
+        self.events = node.create_publisher(Event, '/events', publisher_qos(EVENT_QOS))
+        self.diag = node.create_publisher(DiagnosticArray, '/diagnostics', publisher_qos(COMMAND_QOS))
         self.counter = 0
         self.event_id = 0
         self.level = DiagnosticStatus.OK

@@ -20,8 +20,8 @@ from sensor_msgs.msg import JointState
 from deprover_control.enums import EventCode, Severity
 from deprover_control.events import CoreEvent, lockstep_timeout
 from deprover_control.motor_control import Command, CommandMatcher, DriverConfig, MotorDriverCore, MotorModel
-from deprover_control.nodes.common import (COMMAND_QOS, Health, declare, reject_unknown_parameters, run_node,
-                                           sensor_qos, to_ns, to_stamp)
+from deprover_control.nodes.common import (COMMAND_QOS, Health, declare, publisher_qos, reject_unknown_parameters,
+                                           run_node, sensor_qos, to_ns, to_stamp)
 from deprover_control.params import spec
 from deprover_msgs.msg import DeploymentCommand, MotorPwm
 
@@ -50,7 +50,7 @@ class MotorDriverNode(Node):
         self.last_duty = 0.0
         self.health.values_fn = lambda: {'duty': f'{self.last_duty:.5f}',
                                          'watchdog': 'stale' if self.core.stale else 'ok'}
-        self.pub = self.create_publisher(MotorPwm, '/motor/pwm', COMMAND_QOS)
+        self.pub = self.create_publisher(MotorPwm, '/motor/pwm', publisher_qos(COMMAND_QOS))
         self.create_subscription(DeploymentCommand, '/deployment_cmd', self.on_command, COMMAND_QOS)
         self.create_subscription(JointState, '/joint_states', self.on_joint, sensor_qos(settings.reliable_sensors))
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)

@@ -26,8 +26,8 @@ from deprover_control.controller import (ControllerConfig, HopGoal, HopOutcome, 
 from deprover_control.enums import (ControllerStateId, EventCode, HopMode, HopStart, MotorMode, Phase, RestingAttitude,
                                     Severity)
 from deprover_control.events import CoreEvent, lockstep_timeout
-from deprover_control.nodes.common import (COMMAND_QOS, HOP_RESULT_QOS, STATE_QOS, Health, declare, reject_unknown_parameters,
-                                           run_node, sensor_qos, to_ns, to_stamp)
+from deprover_control.nodes.common import (COMMAND_QOS, HOP_RESULT_QOS, STATE_QOS, Health, declare, publisher_qos,
+                                           reject_unknown_parameters, run_node, sensor_qos, to_ns, to_stamp)
 from deprover_control.params import spec
 from deprover_control.rover import RoverDescription
 from deprover_control.traverse import TraverseConfig
@@ -51,6 +51,8 @@ class ControllerNodeSettings:
     reliable_sensors: bool = spec(True, 'sensor topics reliable (lockstep: every tick must arrive)')
     lockstep_timeout_s: float = spec(4.0, "wall time to wait for a tick's inputs before it is a fault", 's',
                                      lo=0.01, hi=600.0)
+    inject_drop_command_tick: int = spec(-1, 'fault injection: the /deployment_cmd of this tick (counted from 0) '
+                                             'is never published (-1: never)', lo=-1)
 
 
 class ThermalControllerNode(Node):
@@ -70,8 +72,10 @@ class ThermalControllerNode(Node):
         # events carry the stamp of the last control tick processed, so a replay of the bag
         # knows exactly between which ticks a goal or command arrived
         self.health.stamp_fn = lambda: max(0, self.last_tick_ns)
-        self.cmd_pub = self.create_publisher(DeploymentCommand, '/deployment_cmd', COMMAND_QOS)
-        self.state_pub = self.create_publisher(ControllerState, '/controller/state', STATE_QOS)
+        self.cmd_pub = self.create_publisher(DeploymentCommand, '/deployment_cmd', publisher_qos(COMMAND_QOS))
+        self.commands_sent = 0
+        self.drop_command_tick = settings.inject_drop_command_tick
+        self.state_pub = self.create_publisher(ControllerState, '/controller/state', publisher_qos(STATE_QOS))
         self.create_subscription(AttitudeEstimate, '/attitude', self.on_attitude, STATE_QOS)
         self.create_subscription(JointState, '/joint_states', self.on_joint, sensor_qos(settings.reliable_sensors))
         self.create_subscription(Temperature, '/temperature', self.on_temperature, sensor_qos(settings.reliable_sensors))
@@ -167,7 +171,9 @@ class ThermalControllerNode(Node):
                                     max_rate_radps=c.max_rate_radps, sequence=self.sequence,
                                     control_period_ns=int(out.period_ns))
             msg.header.stamp = to_stamp(stamp_ns)
-            self.cmd_pub.publish(msg)
+            self.commands_sent += 1
+            if self.commands_sent - 1 != self.drop_command_tick:
+                self.cmd_pub.publish(msg)
         law, cfg = self.core.law, self.core.cfg
         state_key = (out.state, out.reason, law.theta_th1_rad, law.theta_th2_rad)
         if state_key != self.last_state_pub or stamp_ns - self.last_state_ns >= STATE_PERIOD_NS:

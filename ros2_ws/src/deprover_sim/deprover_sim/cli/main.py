@@ -44,6 +44,13 @@ def _register_mission(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--json', action='store_true')
     p.add_argument('--plots', metavar='DIR', help='write the mission plots here')
     p.set_defaults(func=_analyze)
+    p = sub.add_parser('faults', help='the fault campaign: a short mission per fault (kill/stop each node, the '
+                                      'orchestrator, sensor and command faults); a table')
+    p.add_argument('--only', action='append', metavar='FAULT', help='only this fault (repeatable): '
+                   + ', '.join(_fault_names()))
+    p.add_argument('--out', help='work folder (default: out/faults-<date>-<time>)')
+    p.add_argument('--json', action='store_true')
+    p.set_defaults(func=_faults)
     p = sub.add_parser('recover', help='rebuild a closed bag from one whose recorder died (as ros2 bag reindex)')
     p.add_argument('bag')
     p.add_argument('--json', action='store_true')
@@ -54,6 +61,31 @@ def _register_mission(sub: argparse._SubParsersAction) -> None:
                    help='override a thermal_controller parameter, e.g. theta_th1_deg=80 (repeatable)')
     p.add_argument('--json', action='store_true')
     p.set_defaults(func=_replay)
+
+
+def _fault_names() -> list[str]:
+    from deprover_sim.mission.faults import BY_NAME
+    return list(BY_NAME)
+
+
+def _faults(args: argparse.Namespace) -> int:
+    """Exit 0 iff every fault's row passes."""
+    import json
+    import time
+    from pathlib import Path
+
+    from deprover_sim.mission.faults import BY_NAME, FAULTS, campaign, format_table
+    for name in args.only or []:
+        if name not in BY_NAME:
+            raise UsageError(f'--only {name!r} is not a fault (one of: {", ".join(BY_NAME)})')
+    chosen = [BY_NAME[n] for n in args.only] if args.only else FAULTS
+    work = Path(args.out) if args.out else Path('out') / time.strftime('faults-%Y%m%d-%H%M%S')
+    if work.exists() and any(work.iterdir()):
+        raise UsageError(f'--out {work}: exists and is not empty (choose another)')
+    result = campaign(chosen, work, progress=lambda line: print(line, file=sys.stderr, flush=True))
+    (work / 'faults.json').write_text(json.dumps(result, indent=2))
+    print(json.dumps(result, indent=2) if args.json else format_table(result))
+    return 0 if result['passed'] == result['total'] else 1
 
 
 def _recover(args: argparse.Namespace) -> int:
@@ -158,11 +190,25 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _check_plot_path(plot: str | None) -> None:
+    """--plot FILE.png: its folder must exist and be writable (before any work is done)."""
+    import os
+    from pathlib import Path
+    if not plot:
+        return
+    folder = Path(plot).parent
+    if not folder.is_dir() or not os.access(folder, os.W_OK):
+        raise UsageError(f'--plot {plot}: the folder {folder} does not exist or is not writable')
+    if Path(plot).is_dir():
+        raise UsageError(f'--plot {plot}: is a folder (give a file name, e.g. {Path(plot) / "plot.png"})')
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one command; returns the process exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        _check_plot_path(getattr(args, 'plot', None))
         return int(args.func(args) or 0)
     except UsageError as err:
         print(f'deprover {args.command}: error: {err}', file=sys.stderr)

@@ -296,6 +296,7 @@ class Mission:
                             pass
             try:
                 os.killpg(p.pid, signal.SIGINT)
+                os.killpg(p.pid, signal.SIGCONT)    # a stopped (hung) process resumes to close its files
             except ProcessLookupError:
                 continue
         deadline = time.monotonic() + 10.0
@@ -320,7 +321,12 @@ class Mission:
         from deprover_sim.system.domain import DomainLease
         if self.bag.exists():
             raise UsageError(f'{self.bag} exists: refusing to overwrite a recorded mission (choose another --out)')
-        self.out.mkdir(parents=True, exist_ok=True)
+        if self.out.exists() and not self.out.is_dir():
+            raise UsageError(f'--out {self.out}: is a file, not a folder (choose another --out)')
+        try:
+            self.out.mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            raise UsageError(f'--out {self.out}: cannot create the folder ({err.strerror})') from None
         lease = DomainLease()
         self.domain_id = lease.domain_id
         self.say(f'[mission] on ROS domain {lease.domain_id} (to look at it: source scripts/env.sh; '
@@ -368,7 +374,7 @@ class Mission:
             summary.update({'mission': self.cfg.name, 'exit_code': code, 'end_reason': why,
                             'failed_node': self.failed_node, 'wall_time_s': wall,
                             'real_time_factor': summary.get('sim_time_s', sim_s) / wall if wall > 0 else None,
-                            'bag': str(self.bag), 'ros_domain_id': self.domain_id,
+                            'bag': str(self.bag), 'ros_domain_id': self.domain_id, 'live_sim_time_s': sim_s,
                             'tick_wall_s': self.tick_wall_s, 'composed': self.cfg.composed,
                             'ticks_per_s': (summary.get('message_counts', {}).get('/imu', 0) / self.tick_wall_s
                                             if self.tick_wall_s else None)})

@@ -25,7 +25,7 @@ from deprover_control.params import spec
 from deprover_sim.recording.bag import HIDDEN_TOPICS, TOPICS, BagError, BagWriter
 
 FLUSH_PERIOD_S = 1.0   # wall time between flushes of the open chunk (steady clock, not sim time)
-DEPTH = 200        # deep queues: the recorder must keep every message even when it falls a little behind
+DEPTH = 1000       # deep queues (as the writers': WRITER_DEPTH): the recorder keeps every message when it falls behind
 DEEP_STATE_QOS = QoSProfile(depth=DEPTH, reliability=ReliabilityPolicy.RELIABLE,
                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
 DEEP_COMMAND_QOS = QoSProfile(depth=DEPTH, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)

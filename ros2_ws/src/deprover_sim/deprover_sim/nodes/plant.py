@@ -29,7 +29,7 @@ from std_msgs.msg import Empty
 from deprover_control.enums import EventCode, Phase, Severity
 from deprover_control.events import CoreEvent, lockstep_timeout
 from deprover_control.motor_control import MotorModel
-from deprover_control.nodes.common import (COMMAND_QOS, STATE_QOS, Health, ParameterError, declare,
+from deprover_control.nodes.common import (COMMAND_QOS, STATE_QOS, Health, ParameterError, declare, publisher_qos,
                                            reject_unknown_parameters, run_node, sensor_qos, to_ns, to_stamp)
 from deprover_control.params import spec
 from deprover_control.rover import RoverDescription
@@ -64,6 +64,11 @@ class PlantNodeSettings:
     clock_every_ticks: int = spec(5, 'publish /clock every N control periods of sim time (timers need >= 10 Hz)',
                                   lo=1, hi=1000)
     inject_nan_imu_tick: int = spec(-1, 'fault injection: NaN gyro at this tick (-1: never)', lo=-1)
+    inject_silent_sensor: str = spec('', 'fault injection: this sensor topic goes silent at inject_silent_tick',
+                                     choices=('', '/imu', '/joint_states', '/temperature', '/sun_sensor',
+                                              '/contact_switches'))
+    inject_silent_tick: int = spec(-1, 'fault injection: the tick from which inject_silent_sensor publishes '
+                                       'nothing (-1: never)', lo=-1)
 
 
 def _body(b) -> BodyState2D:
@@ -95,16 +100,17 @@ class PlantNode(Node):
         self.clock_period_ns = s.clock_every_ticks * self.dt_ns
         self.max_period_ns = seconds_to_ns(s.max_period_s)
         self.nan_imu_tick = s.inject_nan_imu_tick
+        self.silent = (s.inject_silent_sensor, s.inject_silent_tick) if s.inject_silent_tick >= 0 else ('', -1)
         self.prev_ns: int | None = None          # stamp of the previous tick published
         self.period_ns = self.dt_ns              # the next step, from the tick's /motor/pwm
         sq = sensor_qos(s.reliable_sensors)
-        self.clock_pub = self.create_publisher(ClockMsg, '/clock', COMMAND_QOS)
-        self.imu_pub = self.create_publisher(Imu, '/imu', sq)
-        self.sun_pub = self.create_publisher(SunSensor, '/sun_sensor', sq)
-        self.joint_pub = self.create_publisher(JointState, '/joint_states', sq)
-        self.temp_pub = self.create_publisher(Temperature, '/temperature', sq)
-        self.contact_pub = self.create_publisher(ContactSwitches, '/contact_switches', sq)
-        self.truth_pub = self.create_publisher(RoverState, '/truth/rover_state', STATE_QOS)
+        self.clock_pub = self.create_publisher(ClockMsg, '/clock', publisher_qos(COMMAND_QOS))
+        self.imu_pub = self.create_publisher(Imu, '/imu', publisher_qos(sq))
+        self.sun_pub = self.create_publisher(SunSensor, '/sun_sensor', publisher_qos(sq))
+        self.joint_pub = self.create_publisher(JointState, '/joint_states', publisher_qos(sq))
+        self.temp_pub = self.create_publisher(Temperature, '/temperature', publisher_qos(sq))
+        self.contact_pub = self.create_publisher(ContactSwitches, '/contact_switches', publisher_qos(sq))
+        self.truth_pub = self.create_publisher(RoverState, '/truth/rover_state', publisher_qos(STATE_QOS))
         self.pwm_sub = self.create_subscription(MotorPwm, '/motor/pwm', self.on_pwm, COMMAND_QOS)
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.health = Health(self)
@@ -179,6 +185,12 @@ class PlantNode(Node):
         self.publish_tick()
 
     # ---------------------------------------------------------------- publishing
+    def _publish(self, pub, msg) -> None:
+        """A sensor sample, unless fault injection has silenced its topic from this tick."""
+        topic, tick = self.silent
+        if not (topic and pub.topic_name == topic and self.tick >= tick):
+            pub.publish(msg)
+
     def publish_tick(self, final: bool = False) -> None:
         c, t_ns = self.core, self.core.t_ns
         prev, self.prev_ns = self.prev_ns, t_ns
@@ -193,23 +205,23 @@ class PlantNode(Node):
         imu.angular_velocity.y = gyro
         imu.linear_acceleration.x, imu.linear_acceleration.z = ax, az
         imu.orientation_covariance[0] = -1.0
-        self.imu_pub.publish(imu)
+        self._publish(self.imu_pub, imu)
         theta, rate, torque = c.encoder(self.dt_ns / NS_PER_S)
         js = JointState(name=['hinge'], position=[theta], velocity=[rate], effort=[torque])
         js.header.stamp = stamp
-        self.joint_pub.publish(js)
+        self._publish(self.joint_pub, js)
         cs = ContactSwitches(closed=c.contact_switches())
         cs.header.stamp = stamp
-        self.contact_pub.publish(cs)
+        self._publish(self.contact_pub, cs)
         if sample_due(prev, t_ns, self.sun_period_ns):
             angle, irr, visible = c.sun_sensor()
             sun = SunSensor(sun_angle_rad=angle, irradiance_w_m2=irr, sun_visible=visible)
             sun.header.stamp = stamp
-            self.sun_pub.publish(sun)
+            self._publish(self.sun_pub, sun)
         if sample_due(prev, t_ns, self.temp_period_ns):
             temp = Temperature(temperature=celsius(c.thermometer()), variance=c.cfg.thermometer.std ** 2)
             temp.header.stamp = stamp
-            self.temp_pub.publish(temp)
+            self._publish(self.temp_pub, temp)
         if sample_due(prev, t_ns, self.truth_period_ns) or final:
             self.truth_pub.publish(self.truth_msg())
         if self.mode == 'lockstep' and not final:

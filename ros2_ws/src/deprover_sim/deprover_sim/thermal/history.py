@@ -121,7 +121,7 @@ def _check_stable(p: ThermalParams, dt_s: float, n_cells: int) -> None:
         raise ParameterError(f'heat_capacity_j_per_k = {float(np.min(c))!r} J/K is outside the allowed range '
                              f'[{c_min:.3g}, inf) at dt = {dt_s:g} s (the temperature step would be unstable)',
                              field='heat_capacity_j_per_k', bounds=(c_min, math.inf, '[', ')'),
-                             note=f'at --dt {dt_s:g} s; a smaller --dt allows less')
+                             note=f'at --dt {dt_s:g} s for this radiator and heat; a smaller --dt allows less')
 
 
 def _design_grid(p: ThermalParams) -> tuple:

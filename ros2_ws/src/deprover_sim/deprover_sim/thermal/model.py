@@ -85,7 +85,7 @@ class ThermalParams:
             'ground_temp_k': (0.0, math.inf, 'open', 'K'),
             'heat_capacity_j_per_k': (0.0, math.inf, 'open', 'J/K'),
             'initial_temp_k': (0.0, math.inf, 'open', 'K'),
-            'tumble_rate_radps': (-math.inf, math.inf, 'open', 'rad/s'),
+            'tumble_rate_radps': (-2 * math.pi, 2 * math.pi, 'closed', 'rad/s'),   # one turn a second at most
             'temp_max_k': (0.0, math.inf, 'open', 'K'),
             'temp_min_k': (0.0, math.inf, 'open', 'K'),
         }
