@@ -41,7 +41,7 @@ def runs(tmp_path_factory):
 def test_two_runs_of_the_same_scenario_record_identical_streams(runs):
     c = compare(runs['first'] / 'bag', runs['second'] / 'bag')
     assert c.identical, '\n'.join(c.differences)
-    assert c.streams >= 16 and c.messages > 5000
+    assert c.streams >= 15 and c.messages > 5000      # per publisher: 13 topics, /events from 5 nodes
 
 
 def test_the_composed_graph_records_the_same_streams_as_one_process_per_node(runs):

@@ -410,3 +410,32 @@ def test_the_fault_campaign_names_every_fault_and_leaves_nothing_running(tmp_pat
     assert not _node_pids()
     bad = subprocess.run([CLI, 'faults', '--only', 'warp_core_breach'], capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and 'is not a fault' in bad.stderr
+
+
+@pytest.mark.parametrize('value, problem', [
+    ('10', None),                       # an integer for a float is fine
+    ('1e-1', None),                     # YAML 1.2 floats: 1e-1 is a number, not a string
+    ('1e6', 'truth_rate_hz = 1000000.0 is outside the allowed range [0.01, 1000] Hz'),
+    ('fast', "truth_rate_hz = 'fast' must be a number"),
+])
+def test_node_overrides_are_checked_against_the_declared_parameters_before_anything_starts(tmp_path, value, problem):
+    from deprover_sim.errors import UsageError
+    from deprover_sim.mission.orchestrator import load_mission
+    path = _write(tmp_path, f'mission:\n  hops: 0\n  node_overrides:\n    plant: {{truth_rate_hz: {value}}}\n')
+    if problem is None:
+        assert load_mission(path).node_overrides['plant']['truth_rate_hz'] == float(value)
+    else:
+        with pytest.raises(UsageError, match=re.escape(problem)):
+            load_mission(path)
+
+
+def test_bad_output_paths_are_one_line_errors(tmp_path, mission):
+    _, out = mission
+    target = tmp_path / 'a_file'
+    target.write_text('x')
+    for args, message in ((['mission', '--out', str(target)], 'is a file, not a folder'),
+                          (['mission', '--out', '/proc/nope/x'], 'cannot create the folder'),
+                          (['analyze', str(out / 'bag'), '--plots', '/proc/nope'], '/proc/nope'),
+                          (['thermal', '--plot', '/nonexistent/dir/x.png'], 'does not exist or is not writable')):
+        run = subprocess.run([CLI, *args], capture_output=True, text=True, timeout=120)
+        assert run.returncode == 2 and message in run.stderr and run.stderr.count('\n') == 1, (args, run.stderr)

@@ -163,6 +163,11 @@ def _analyze(args: argparse.Namespace) -> int:
 
     from deprover_sim.mission.analysis import analyze, format_summary, plot
     from deprover_sim.recording.bag import BagError
+    if args.plots:
+        try:
+            Path(args.plots).mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            raise UsageError(f'--plots {args.plots}: cannot create the folder ({err.strerror})') from None
     try:
         summary = analyze(Path(args.bag))
         if args.plots:

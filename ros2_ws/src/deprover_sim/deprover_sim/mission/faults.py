@@ -14,8 +14,8 @@ dropped motor command). Every row must pass:
                plant, the orchestrator; a fault tolerated by design; the recorder's own faults,
                whose bag ends before the SAFE)
   bag_readable `analyze` reads the bag (salvaged if the recorder died)
-  data_lost_s  sim time between the last recorded message and the last the orchestrator saw
-               (an upper bound: it includes the time the failure took to be noticed)
+  data_lost_s  sim time the plant had reached (its last heartbeat, 1 Hz of wall time, so coarse)
+               beyond the last recorded message: what the bag misses of the run
   orphans      processes of the mission alive 10 s after the orchestrator ended
 """
 from __future__ import annotations
@@ -31,6 +31,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
+
+from deprover_control.enums import ControllerStateId
 
 # the scenario every fault runs in: one hop, 150 s of sim time (the faults strike ~2 s of wall
 # time after the goals are queued, in the hop's push or flight)
@@ -113,13 +115,14 @@ def _analyze(bag: Path) -> dict | None:
         return None
 
 
-def _events_text(bag: Path) -> list[str]:
-    from deprover_sim.mission.analysis import read_bag
+def _recorded(bag: Path):
+    """The bag's events and controller states (empty if it cannot be read)."""
+    from deprover_sim.mission.analysis import Recording, read_bag
     from deprover_sim.recording.bag import BagError
     try:
-        return [m.text for _, m in read_bag(bag, ('/events',)).events]
+        return read_bag(bag, ('/events', '/controller/state'))
     except (BagError, OSError):
-        return []
+        return Recording()
 
 
 def run_fault(fault: Fault, workdir: Path) -> dict:
@@ -162,10 +165,11 @@ def run_fault(fault: Fault, workdir: Path) -> dict:
         except Exception:            # noqa: BLE001  (judged below: the bag is unreadable)
             pass
     figures = _analyze(bag)
-    events = _events_text(bag) if fault.tolerated else []
+    recorded = _recorded(bag)
+    events = [m.text for _, m in recorded.events]
     exit_code = proc.returncode
     failed = summary.get('failed_node') if summary else None
-    states = (figures or {}).get('time_in_state_s', {})
+    went_safe = any(m.state == ControllerStateId.SAFE for _, m in recorded.states)
     if fault.tolerated:
         detected = any(fault.event_text in e for e in events)
         node_named = detected and exit_code == 0
@@ -175,7 +179,7 @@ def run_fault(fault: Fault, workdir: Path) -> dict:
     expect_safe = fault.action == 'inject' and not fault.tolerated or (
         fault.action in ('kill', 'stop') and fault.node not in STOPS_THE_WORLD)
     # the bag is the evidence; a dead or hung recorder cannot hold the SAFE that came after it
-    safe = states.get('SAFE', 0.0) > 0.0 if expect_safe and fault.node != 'bag_recorder' else None
+    safe = went_safe if expect_safe and fault.node != 'bag_recorder' else None
     seen = (summary or {}).get('live_sim_time_s')
     lost = None
     if figures is not None:

@@ -27,6 +27,7 @@ import yaml
 
 from deprover_control.controller import MAX_HOP_GOALS
 from deprover_control.enums import HopStart
+from deprover_sim import yaml12
 from deprover_sim.errors import UsageError
 from deprover_sim.system.graph import NODES, SHARED, parameter_names, start_process, with_shared, yaml_params
 
@@ -82,7 +83,7 @@ def load_mission(path: Path | None) -> MissionConfig:
     if not path.is_file():
         raise UsageError(f'mission file {path} does not exist')
     try:
-        doc = yaml.safe_load(path.read_text())
+        doc = yaml12.safe_load(path.read_text())
     except yaml.YAMLError as err:
         mark = getattr(err, 'problem_mark', None)
         where = f' at line {mark.line + 1}, column {mark.column + 1}' if mark else ''
