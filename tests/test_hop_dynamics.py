@@ -296,6 +296,8 @@ def test_bench_json_reports_the_hop_figures():
     (['manoeuvres', '--workers', '100'], 'workers = 100 is outside the allowed range [1, 64]'),
     (['sweep', 'aspect', '--body-radius', '-1'], 'body_radius = -1.0 m is outside the allowed range (0, inf)'),
     (['bench', '--repeat', '0'], 'repeat = 0 is outside the allowed range [1, 100]'),
+    (['thermal', '--model', 'foo'], "argument --model: invalid choice: 'foo' (choose from 'passive', 'deployment', "),
+    (['hop', '--torque'], 'argument --torque: expected one argument'),
 ])
 def test_commands_refuse_out_of_range_options_in_one_line(args, message):
     # a negative number in exponent form is a value, not an option (`--torque -1e-3`)

@@ -25,6 +25,10 @@ class Parser(argparse.ArgumentParser):
         super().__init__(*args, **kwargs)
         self._negative_number_matcher = NEGATIVE_NUMBER
 
+    def error(self, message: str):
+        """Bad arguments: one line naming the argument and what it allows (exit 2), no usage dump."""
+        self.exit(2, f'{self.prog}: error: {message} (see {self.prog} --help)\n')
+
 
 def _register_mission(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser('mission', help='run the full mission (orchestrator, bag, summary)')

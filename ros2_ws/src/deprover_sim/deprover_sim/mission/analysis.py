@@ -410,9 +410,10 @@ def format_summary(s: dict) -> str:
     """The human-readable mission summary."""
     thermal = s.get('thermal_hops', 0)
     lines = [f"bag damaged           {s['bag_damage']}; figures from what was read"] if s.get('bag_damage') else []
-    lines += [f"hops completed        {s['hops_completed']} of {s['hops_commanded']} commanded"
-             + (f" + {thermal} thermal" if thermal else ''),
-             f"distance travelled    {s['distance_travelled_m']:.3f} m in {s['sim_time_s']:.1f} s of sim time"]
+    thermal_done = sum(1 for h in s['hops'] if h.get('thermal') and h.get('flight_time_s') is not None)
+    lines += [f"hops completed        {s['hops_completed'] - thermal_done} of {s['hops_commanded']} commanded"
+              + (f" + {thermal_done} of {thermal} thermal" if thermal else ''),
+              f"distance travelled    {s['distance_travelled_m']:.3f} m in {s['sim_time_s']:.1f} s of sim time"]
     for h in s['hops']:
         if not h.get('lifted_off'):
             lines.append(f"  hop {h['hop']}: no lift-off")
