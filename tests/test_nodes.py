@@ -434,3 +434,34 @@ def test_ros2_run_help_prints_the_usage_and_parameters_without_starting_the_node
     assert 'WARN' not in out.stderr and 'lockstep' not in out.stderr, 'it did not start'
     if some_parameter:
         assert f'\n  {some_parameter} = ' in out.stdout
+
+
+def test_the_recorder_flushes_what_it_received_within_a_second_of_wall_time(tmp_path):
+    # 0.4 s of stamps: the sim-time rule alone (a chunk per second of log time) would hold them;
+    # the recorder's wall-clock timer puts them on disk within FLUSH_PERIOD_S
+    import time
+
+    from sensor_msgs.msg import Temperature
+
+    from deprover_control.nodes.common import RELIABLE_SENSOR_QOS, publisher_qos
+    from deprover_sim.nodes.bag_recorder import FLUSH_PERIOD_S
+    from deprover_sim.recording.salvage import scan_bag
+    from graph import make_node
+    h = RosHarness()
+    try:
+        rec = make_node(h, 'bag_recorder', bag_path=str(tmp_path / 'bag'))
+        pub = h.node('talker').create_publisher(Temperature, '/temperature', publisher_qos(RELIABLE_SENSOR_QOS))
+        h.wait_for_matching(pub)
+        for k in range(5):
+            msg = Temperature(temperature=20.0)
+            msg.header.stamp.nanosec = k * 100_000_000
+            pub.publish(msg)
+        h.spin_until(lambda: rec.counts().get('/temperature', 0) == 5, 10.0, 'the recorder got them')
+        received = time.monotonic()
+        def on_disk() -> int:
+            return sum(1 for topic, _, _ in scan_bag(tmp_path / 'bag').messages if topic == '/temperature')
+        h.spin_until(lambda: on_disk() == 5, FLUSH_PERIOD_S + 2.0, 'on disk')
+        assert time.monotonic() - received <= FLUSH_PERIOD_S + 0.5
+        assert not scan_bag(tmp_path / 'bag').closed, 'flushed, not closed'
+    finally:
+        h.close()

@@ -46,6 +46,7 @@ MAX_HOP_GOALS = 1000               # queued Hop goals at most (the action's resu
 REST_ABOVE_GROUND_RAD = math.radians(2.0)   # rest cooling: the swing stops this short of the ground, then motor off
 REST_REACHED_RAD = math.radians(0.5)        # ... within this of that target: reached
 REST_CLOSED_RAD = 0.01             # rest cooling: swung back within this of the stop (and still): closed
+COMMANDED_SAFE_REASON = 'SAFE commanded'   # the reason of a SAFE entered on the SAFE command
 REST_BLOCKED_S = 3600.0            # rest cooling: after a swing open that stalled, none for this long
 
 
@@ -553,7 +554,7 @@ class ThermalControllerCore:
             if self.hopping():
                 self._end_hop(False, 'SAFE commanded')
             self._abort_queue('SAFE commanded')
-            self._go(S.SAFE, 'SAFE commanded', Severity.WARNING_HI)
+            self._go(S.SAFE, COMMANDED_SAFE_REASON, Severity.WARNING_HI)
             return Status.OK, 'SAFE: closed and holding'
         if opcode == Opcode.RESET:
             if self.state != S.SAFE:

@@ -51,7 +51,7 @@ class ControllerNodeSettings:
     reliable_sensors: bool = spec(True, 'sensor topics reliable (lockstep: every tick must arrive)')
     lockstep_timeout_s: float = spec(4.0, "wall time to wait for a tick's inputs before it is a fault", 's',
                                      lo=0.01, hi=600.0)
-    inject_drop_command_tick: int = spec(-1, 'fault injection: the /deployment_cmd of this tick (counted from 0) '
+    inject_drop_command_tick: int = spec(-1, 'fault injection: the N-th /deployment_cmd (counted from 0; one a tick) '
                                              'is never published (-1: never)', lo=-1)
 
 

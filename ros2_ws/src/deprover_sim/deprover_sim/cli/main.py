@@ -84,6 +84,8 @@ def _faults(args: argparse.Namespace) -> int:
             raise UsageError(f'--only {name!r} is not a fault (one of: {", ".join(BY_NAME)})')
     chosen = [BY_NAME[n] for n in args.only] if args.only else FAULTS
     work = Path(args.out) if args.out else Path('out') / time.strftime('faults-%Y%m%d-%H%M%S')
+    if work.exists() and not work.is_dir():
+        raise UsageError(f'--out {work}: is a file, not a folder (choose another)')
     if work.exists() and any(work.iterdir()):
         raise UsageError(f'--out {work}: exists and is not empty (choose another)')
     result = campaign(chosen, work, progress=lambda line: print(line, file=sys.stderr, flush=True))
@@ -129,6 +131,7 @@ def _replay(args: argparse.Namespace) -> int:
 
     import yaml
 
+    from deprover_sim import yaml12
     from deprover_sim.recording.bag import BagError
     from deprover_sim.mission.replay import format_report, replay
     overrides = {}
@@ -136,13 +139,10 @@ def _replay(args: argparse.Namespace) -> int:
         key, sep, value = item.partition('=')
         if not sep or not key:
             raise UsageError(f'--set {item!r}: expected PARAM=VALUE')
-        parsed = yaml.safe_load(value)
-        if isinstance(parsed, str):        # YAML 1.1 reads 1e9 as a string
-            try:
-                parsed = float(parsed)
-            except ValueError:
-                pass
-        overrides[key.strip()] = parsed
+        try:
+            overrides[key.strip()] = yaml12.safe_load(value)      # 1e9 and 1e-3 are numbers
+        except yaml.YAMLError:
+            overrides[key.strip()] = value
     try:
         report = replay(Path(args.bag), controller_overrides=overrides)
     except BagError as err:

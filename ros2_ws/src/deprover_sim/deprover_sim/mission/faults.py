@@ -9,7 +9,8 @@ dropped motor command). Every row must pass:
                tolerates by design, the event that reports it was recorded)
   node_named   summary.json's failed_node is the node at fault (the publisher of a silent or
                dropped topic); None where no summary can exist (the orchestrator killed)
-  safe         the controller recorded SAFE (None where it cannot: the controller itself killed
+  safe         the controller recorded SAFE, safe_by saying who put it there: 'onboard' (its own
+               detection) or 'commanded' (the orchestrator's SAFE command) (None where it cannot: the controller itself killed
                or stopped, or the world stopped with it: the plant, the driver that paces the
                plant, the orchestrator; a fault tolerated by design; the recorder's own faults,
                whose bag ends before the SAFE)
@@ -22,6 +23,8 @@ from __future__ import annotations
 
 import json
 import os
+import re
+import selectors
 import signal
 import subprocess
 import sys
@@ -32,7 +35,8 @@ from pathlib import Path
 
 import yaml
 
-from deprover_control.enums import ControllerStateId
+from deprover_control.controller import COMMANDED_SAFE_REASON
+from deprover_control.enums import ControllerStateId, EventCode
 
 # the scenario every fault runs in: one hop, 150 s of sim time (the faults strike ~2 s of wall
 # time after the goals are queued, in the hop's push or flight)
@@ -53,7 +57,7 @@ class Fault:
     node: str | None               # the node acted on / at fault
     overrides: dict = field(default_factory=dict)     # node_overrides of an injected fault
     tolerated: bool = False        # the onboard software rides it out by design (an event, no SAFE)
-    event_text: str = ''           # ... the event that must be recorded then
+    event_code: int = -1           # ... the event (EventCode, from the node at fault) recorded then
 
 
 def _faults() -> list[Fault]:
@@ -63,7 +67,7 @@ def _faults() -> list[Fault]:
              Fault('stale sensor (/temperature silent)', 'inject', 'plant',
                    {'plant': {'inject_silent_sensor': '/temperature', 'inject_silent_tick': 150}}),
              Fault('NaN sensor (one gyro sample)', 'inject', 'attitude_estimator',
-                   {'plant': {'inject_nan_imu_tick': 150}}, tolerated=True, event_text='rejected'),
+                   {'plant': {'inject_nan_imu_tick': 150}}, tolerated=True, event_code=EventCode.SAMPLE_REJECTED),
              Fault('dropped motor command', 'inject', 'thermal_controller',
                    {'thermal_controller': {'inject_drop_command_tick': 150}})]
     return rows
@@ -78,14 +82,33 @@ def _pids(pattern: str) -> list[int]:
     return [int(p) for p in out.stdout.split()]
 
 
+def _of_mission(out: Path, executable: str = '') -> str:
+    """pgrep pattern of this mission's processes (every node gets `<out>/params.yaml`)."""
+    prefix = f'lib/{re.escape(executable)} .*' if executable else ''
+    return prefix + re.escape(f'{out}/params.yaml')
+
+
+def _signal(pids: list[int], sig: int) -> None:
+    for pid in pids:
+        try:
+            os.kill(pid, sig)
+        except ProcessLookupError:       # it ended between pgrep and now
+            pass
+
+
 def _read_until(proc: subprocess.Popen, text: str, timeout_s: float) -> bool:
+    """True once a line holding `text` is read; False at the end of the output or the timeout."""
     deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        line = proc.stdout.readline()
-        if not line:
-            return False
-        if text in line:
-            return True
+    with selectors.DefaultSelector() as sel:
+        sel.register(proc.stdout, selectors.EVENT_READ)
+        while time.monotonic() < deadline:
+            if not sel.select(timeout=max(0.0, deadline - time.monotonic())):
+                return False
+            line = proc.stdout.readline()
+            if not line:
+                return False
+            if text in line:
+                return True
     return False
 
 
@@ -102,8 +125,7 @@ def _act(fault: Fault, proc: subprocess.Popen, out: Path) -> None:
         return
     if fault.action in ('kill', 'stop'):
         sig = signal.SIGKILL if fault.action == 'kill' else signal.SIGSTOP
-        for pid in _pids(f'lib/{NODE_EXECUTABLES[fault.node]} .*{out}/params.yaml'):
-            os.kill(pid, sig)
+        _signal(_pids(_of_mission(out, NODE_EXECUTABLES[fault.node])), sig)
 
 
 def _analyze(bag: Path) -> dict | None:
@@ -132,6 +154,7 @@ def run_fault(fault: Fault, workdir: Path) -> dict:
     config = workdir / 'mission.yaml'
     config.write_text(yaml.safe_dump(_scenario(fault)))
     t0 = time.monotonic()
+    timed_out = None
     proc = subprocess.Popen([sys.executable, '-m', 'deprover_sim.cli.main', 'mission', '--config', str(config),
                              '--out', str(out)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             start_new_session=True)
@@ -140,9 +163,11 @@ def run_fault(fault: Fault, workdir: Path) -> dict:
         if started:
             time.sleep(2.0)
             _act(fault, proc, out)
+        timed_out = False
         try:
             rest, _ = proc.communicate(timeout=240)
         except subprocess.TimeoutExpired:
+            timed_out = True
             os.killpg(proc.pid, signal.SIGKILL)
             rest, _ = proc.communicate(timeout=30)
     finally:
@@ -150,11 +175,10 @@ def run_fault(fault: Fault, workdir: Path) -> dict:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait(timeout=30)
     deadline = time.monotonic() + ORPHAN_WAIT_S
-    while _pids(f'{out}/params.yaml') and time.monotonic() < deadline:
+    while _pids(_of_mission(out)) and time.monotonic() < deadline:
         time.sleep(0.2)
-    orphans = len(_pids(f'{out}/params.yaml'))
-    for pid in _pids(f'{out}/params.yaml'):          # end only what this campaign started
-        os.kill(pid, signal.SIGKILL)
+    orphans = len(_pids(_of_mission(out)))
+    _signal(_pids(_of_mission(out)), signal.SIGKILL)          # end only what this campaign started
     summary_path = out / 'summary.json'
     summary = json.loads(summary_path.read_text()) if summary_path.is_file() else None
     bag = out / 'bag'
@@ -166,16 +190,23 @@ def run_fault(fault: Fault, workdir: Path) -> dict:
             pass
     figures = _analyze(bag)
     recorded = _recorded(bag)
-    events = [m.text for _, m in recorded.events]
     exit_code = proc.returncode
     failed = summary.get('failed_node') if summary else None
-    went_safe = any(m.state == ControllerStateId.SAFE for _, m in recorded.states)
+    safe_states = [m for _, m in recorded.states if m.state == ControllerStateId.SAFE]
+    went_safe = bool(safe_states)
+    # who put it there: the onboard software itself, or the orchestrator's SAFE command
+    safe_by = None if not safe_states else (
+        'commanded' if all(m.reason == COMMANDED_SAFE_REASON for m in safe_states) else 'onboard')
     if fault.tolerated:
-        detected = any(fault.event_text in e for e in events)
+        # the onboard node at fault reports it by code (tools never read event text)
+        detected = any(m.code == fault.event_code and m.source == fault.node for _, m in recorded.events)
         node_named = detected and exit_code == 0
+    elif fault.action == 'kill_orchestrator':
+        # nothing can name it (the campaign killed it): what counts is that nothing outlived it
+        detected, node_named = started and exit_code == -signal.SIGKILL and timed_out is False, None
     else:
-        detected = started and exit_code not in (0, None)
-        node_named = failed == fault.node if fault.action != 'kill_orchestrator' else None
+        detected = started and exit_code not in (0, None) and not timed_out
+        node_named = failed == fault.node
     expect_safe = fault.action == 'inject' and not fault.tolerated or (
         fault.action in ('kill', 'stop') and fault.node not in STOPS_THE_WORLD)
     # the bag is the evidence; a dead or hung recorder cannot hold the SAFE that came after it
@@ -186,6 +217,7 @@ def run_fault(fault: Fault, workdir: Path) -> dict:
         recorded_end = figures['sim_time_s']
         lost = max(0.0, seen - recorded_end) if seen is not None else 0.0
     row = {'fault': fault.name, 'detected': bool(detected), 'node_named': node_named, 'safe': safe,
+           'safe_by': safe_by if safe else None,
            'exit_code': exit_code, 'bag_readable': figures is not None, 'data_lost_s': lost, 'orphans': orphans,
            'failed_node': failed, 'end_reason': (summary or {}).get('end_reason'),
            'wall_s': time.monotonic() - t0}
@@ -221,6 +253,11 @@ def format_table(result: dict) -> str:
     head = ('fault', 'detected', 'node named', 'SAFE', 'exit', 'bag readable', 'data lost [s]', 'orphans', 'pass')
     keys = ('fault', 'detected', 'node_named', 'safe', 'exit_code', 'bag_readable', 'data_lost_s', 'orphans', 'pass')
     lines = ['| ' + ' | '.join(head) + ' |', '|' + '---|' * len(head)]
-    lines += ['| ' + ' | '.join(cell(r[k]) for k in keys) + ' |' for r in result['rows']]
+    def row(r: dict) -> str:
+        cells = [cell(r[k]) for k in keys]
+        if r.get('safe') and r.get('safe_by'):
+            cells[keys.index('safe')] = f"yes ({r['safe_by']})"
+        return '| ' + ' | '.join(cells) + ' |'
+    lines += [row(r) for r in result['rows']]
     lines.append(f"{result['passed']} of {result['total']} faults pass")
     return '\n'.join(lines)

@@ -100,7 +100,10 @@ class PlantNode(Node):
         self.clock_period_ns = s.clock_every_ticks * self.dt_ns
         self.max_period_ns = seconds_to_ns(s.max_period_s)
         self.nan_imu_tick = s.inject_nan_imu_tick
-        self.silent = (s.inject_silent_sensor, s.inject_silent_tick) if s.inject_silent_tick >= 0 else ('', -1)
+        if bool(s.inject_silent_sensor) != (s.inject_silent_tick >= 0):
+            raise ParameterError('parameters inject_silent_sensor and inject_silent_tick go together: a topic and '
+                                 f'a tick >= 0, or neither (got {s.inject_silent_sensor!r}, {s.inject_silent_tick})')
+        self.silent = (s.inject_silent_sensor, s.inject_silent_tick)
         self.prev_ns: int | None = None          # stamp of the previous tick published
         self.period_ns = self.dt_ns              # the next step, from the tick's /motor/pwm
         sq = sensor_qos(s.reliable_sensors)

@@ -7,6 +7,9 @@ with no project code. Writing fails closed: an existing bag is never overwritten
 from __future__ import annotations
 
 import re
+import signal
+import threading
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -130,6 +133,22 @@ class TopicCount:
 
 
 CHUNK_SPAN_NS = 1_000_000_000     # a chunk is closed and flushed once it spans this much log time
+DEFERRED_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+
+
+@contextmanager
+def signals_deferred():
+    """SIGINT/SIGTERM held off while a record is written: the nodes turn them into
+    KeyboardInterrupt, which must not land between the parts of an MCAP record (a half-written
+    record misaligns the file; a chunk closed twice duplicates messages). Delivered on exit."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, DEFERRED_SIGNALS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 class BagWriter:
@@ -177,11 +196,12 @@ class BagWriter:
     def write(self, topic: str, t_ns: int, data: bytes) -> None:
         if self.closed:
             return
-        self.writer.write(self.connections[topic], int(t_ns), data)
-        self.counts[topic].count += 1
-        chunk = self._storage().chunk
-        if chunk.message_end_time - chunk.message_start_time >= CHUNK_SPAN_NS:
-            self.flush()
+        with signals_deferred():
+            self.writer.write(self.connections[topic], int(t_ns), data)
+            self.counts[topic].count += 1
+            chunk = self._storage().chunk
+            if chunk.message_end_time - chunk.message_start_time >= CHUNK_SPAN_NS:
+                self.flush()
 
     def _storage(self):
         # rosbags' MCAP writer (rosbags pinned in requirements.txt): its open chunk and file
@@ -192,12 +212,14 @@ class BagWriter:
         survives the process."""
         if self.closed:
             return
-        storage = self._storage()
-        if storage.chunk.msgs:
-            storage.close_chunk()
-        storage.bio.flush()
+        with signals_deferred():
+            storage = self._storage()
+            if storage.chunk.msgs:
+                storage.close_chunk()
+            storage.bio.flush()
 
     def close(self) -> None:
         if not self.closed:
-            self.closed = True
-            self.writer.close()
+            with signals_deferred():
+                self.closed = True
+                self.writer.close()

@@ -23,6 +23,9 @@ class BagContents:
         return [m for _, m in self.messages.get(topic, [])]
 
 
+MISSING_METADATA = 'metadata.yaml is missing (the MCAP file itself is complete)'
+
+
 def read_bag(path: Path, deserialize: Iterable[str], count_only: Iterable[str] | None = None) -> BagContents:
     """Read the bag at `path`: deserialise the topics in `deserialize`, count those in
     `count_only` (None: every topic). BagError names the path and the problem."""
@@ -46,7 +49,8 @@ def read_bag(path: Path, deserialize: Iterable[str], count_only: Iterable[str] |
                     out.messages[conn.topic].append((t_ns, reader.deserialize(raw, conn.msgtype)))
     except Exception as err:  # rosbags raises several types for damaged files: read it record by record
         damaged = read_damaged(path, deserialize, count_only)
-        damaged.damage = f'{damaged.damage or "the bag"} (rosbags: {type(err).__name__}: {err})'
+        damaged.damage = (f'{damaged.damage}' if damaged.damage != MISSING_METADATA else
+                          'rosbags could not read it') + f' (rosbags: {type(err).__name__}: {err})'
         return damaged
     out.counts = dict(counts)
     return out
@@ -64,7 +68,7 @@ def read_damaged(path: Path, deserialize: Iterable[str], count_only: Iterable[st
     want = set(deserialize)
     keep = None if count_only is None else set(count_only) | want
     store = project_typestore()
-    out = BagContents(messages={t: [] for t in want}, damage=scan.damage() or 'metadata.yaml is missing')
+    out = BagContents(messages={t: [] for t in want}, damage=scan.damage() or MISSING_METADATA)
     out.topics = {topic: scan.msgtype(topic) for topic, _ in scan.channels.values()}
     counts: Counter = Counter()
     for topic, t_ns, raw in sorted(scan.messages, key=lambda m: m[1]):

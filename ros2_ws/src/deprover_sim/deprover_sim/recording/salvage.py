@@ -63,9 +63,10 @@ class Scan:
             return None
         last = max((t for _, t, _ in self.messages), default=None)
         upto = f', messages up to t = {last / 1e9:.3f} s' if last is not None else ''
+        skipped = f'; {self.skipped_chunks} compressed chunks not read' if self.skipped_chunks else ''
         return (f'the MCAP file was not closed (its writer died): {self.readable_bytes:,} of {self.size_bytes:,} '
                 f'bytes readable in {self.chunks} complete chunks{upto}; '
-                f'{self.size_bytes - self.readable_bytes:,} bytes cut')
+                f'{self.size_bytes - self.readable_bytes:,} bytes cut{skipped}')
 
 
 def scan_mcap(path: Path) -> Scan:
@@ -129,10 +130,12 @@ def salvage(bag: Path) -> tuple[Path, int]:
     bag.rename(kept)
     recorded = {topic for topic, _, _ in scan.messages}       # the hidden topics only if they were recorded
     writer = BagWriter(bag, {t: v for t, v in ALL_TOPICS.items() if t in TOPICS or t in recorded})
+    written = 0
     try:
         for topic, t_ns, raw in sorted(scan.messages, key=lambda m: m[1]):
             if topic in writer.connections:
                 writer.write(topic, t_ns, raw)
+                written += 1
     finally:
         writer.close()
-    return bag, len(scan.messages)
+    return bag, written
