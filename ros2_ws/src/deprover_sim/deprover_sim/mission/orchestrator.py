@@ -29,7 +29,7 @@ from deprover_control.controller import MAX_HOP_GOALS
 from deprover_control.enums import HopStart
 from deprover_sim import yaml12
 from deprover_sim.errors import UsageError
-from deprover_sim.system.graph import NODES, SHARED, parameter_names, start_process, with_shared, yaml_params
+from deprover_sim.system.graph import SHARED, parameter_names, start_process, with_shared, yaml_params
 
 NODE_NAMES = ('plant', 'attitude_estimator', 'thermal_controller', 'motor_driver', 'bag_recorder')
 END_QUIET_S = 1.0       # wall time after the last tick before the nodes are stopped
