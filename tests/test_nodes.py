@@ -430,7 +430,7 @@ def test_ros2_run_help_prints_the_usage_and_parameters_without_starting_the_node
     out = subprocess.run(['bash', '-c', f'source {repo}/scripts/env.sh >/dev/null && ros2 run {package} {node} --help'],
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
-    assert out.stdout.startswith(f'usage: ros2 run') and node in out.stdout.splitlines()[0]
+    assert out.stdout.startswith(f'usage: ros2 run {package} {node}')
     assert 'WARN' not in out.stderr and 'lockstep' not in out.stderr, 'it did not start'
     if some_parameter:
         assert f'\n  {some_parameter} = ' in out.stdout

@@ -144,10 +144,12 @@ def _cli(*args: str) -> subprocess.CompletedProcess:
     (['--le', '0'], '--le = 0.0 m is outside the allowed range (0, inf)'),
     (['--osr-emissivity', '1.5'], '--osr-emissivity = 1.5 is outside the allowed range (0, 1]'),
     (['--osr-emissivity', '0'], '--osr-emissivity = 0.0 is outside the allowed range (0, 1]'),
-    (['--surface-temp-c', '-300'], '--surface-temp-c = -300.0 degC is outside the allowed range (-273.15, inf)'),
+    (['--surface-temp-c', '-300'], '--surface-temp-c = -300.0 degC is outside the allowed range (-273.15, 726.85)'),
     (['--initial-temp-c', '-280'], '--initial-temp-c = -280.0 degC is outside the allowed range (-273.15, inf)'),
     (['--qr', 'nan'], '--qr = nan W is not a finite number'),
     (['--sun-elev-deg', '200'], '--sun-elev-deg = 200.0 deg is outside the allowed range [-90, 90]'),
+    (['--surface-temp-c', '1e6'], '--surface-temp-c = 1000000.0 degC is outside the allowed range (-273.15, 726.85)'),
+    (['--tumble-rate-deg', '1e6'], '--tumble-rate-deg = 1000000.0 deg/s is outside the allowed range [-360, 360]'),
     (['--t-min-c', '70'], '--t-min-c = 70.0 degC is outside the allowed range (-273.15, 60) (below the allowable'),
     (['--heat-capacity', '1e-6'], '--heat-capacity = 1e-06 J/K is outside the allowed range [0.405048, inf) '
                                   '(at --dt 2 s'),

@@ -218,9 +218,9 @@ def _spin_maybe_profiled(executor, nodes: list[Node]) -> None:
         profile.dump_stats(os.path.join(folder, f'{names}-{os.getpid()}.prof'))
 
 
-def usage_text(name: str, usage: str, parameters: tuple) -> str:
-    """`ros2 run <pkg> <name> --help`: what the node is and every parameter it declares."""
-    lines = [f'usage: ros2 run <package> {name} [--ros-args -p NAME:=VALUE ... | --params-file FILE]', '',
+def usage_text(package: str, name: str, usage: str, parameters: tuple) -> str:
+    """`ros2 run <package> <name> --help`: what the node is and every parameter it declares."""
+    lines = [f'usage: ros2 run {package} {name} [--ros-args -p NAME:=VALUE ... | --params-file FILE]', '',
              (usage or '').strip(), '', 'parameters (name, default, unit, range: meaning):']
     for cls in parameters:
         for _, s in specs(cls):
@@ -276,7 +276,8 @@ def run_node(factory: Callable[[], Node], args=None, usage: str = '', parameters
     without starting it."""
     if asks_for_help(args):
         name = getattr(factory, '__name__', 'node')
-        print(usage_text(_node_executable(name), usage, parameters))
+        package = getattr(factory, '__module__', 'deprover').split('.')[0]
+        print(usage_text(package, _node_executable(name), usage, parameters))
         return 0
     return run_nodes([factory], args)
 

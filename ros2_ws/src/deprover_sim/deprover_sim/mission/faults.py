@@ -8,7 +8,9 @@ dropped motor command). Every row must pass:
   detected     the mission ended non-zero naming a cause (or, for a fault the onboard software
                tolerates by design, the event that reports it was recorded)
   node_named   summary.json's failed_node is the node at fault (the publisher of a silent or
-               dropped topic); None where no summary can exist (the orchestrator killed)
+               dropped topic); for a tolerated fault: its event came from the node that must
+               detect it and the mission still succeeded; None where no summary can exist (the
+               orchestrator killed)
   safe         the controller recorded SAFE, safe_by saying who put it there: 'onboard' (its own
                detection) or 'commanded' (the orchestrator's SAFE command) (None where it cannot: the controller itself killed
                or stopped, or the world stopped with it: the plant, the driver that paces the

@@ -82,7 +82,7 @@ class ThermalParams:
             'osr_emissivity': (0.0, 1.0, 'open-lo', ''),
             'sun_elevation_rad': (-math.pi / 2, math.pi / 2, 'closed', 'rad'),
             'sun_azimuth_rad': (-math.inf, math.inf, 'open', 'rad'),
-            'ground_temp_k': (0.0, math.inf, 'open', 'K'),
+            'ground_temp_k': (0.0, 1000.0, 'open', 'K'),     # a hot asteroid face stays far below 1000 K
             'heat_capacity_j_per_k': (0.0, math.inf, 'open', 'J/K'),
             'initial_temp_k': (0.0, math.inf, 'open', 'K'),
             'tumble_rate_radps': (-2 * math.pi, 2 * math.pi, 'closed', 'rad/s'),   # one turn a second at most
