@@ -439,3 +439,4 @@ def test_bad_output_paths_are_one_line_errors(tmp_path, mission):
                           (['thermal', '--plot', '/nonexistent/dir/x.png'], 'does not exist or is not writable')):
         run = subprocess.run([CLI, *args], capture_output=True, text=True, timeout=120)
         assert run.returncode == 2 and message in run.stderr and run.stderr.count('\n') == 1, (args, run.stderr)
+        assert not run.stdout, (args, run.stdout)

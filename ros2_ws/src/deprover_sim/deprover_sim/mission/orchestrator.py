@@ -322,12 +322,7 @@ class Mission:
         from deprover_sim.system.domain import DomainLease
         if self.bag.exists():
             raise UsageError(f'{self.bag} exists: refusing to overwrite a recorded mission (choose another --out)')
-        if self.out.exists() and not self.out.is_dir():
-            raise UsageError(f'--out {self.out}: is a file, not a folder (choose another --out)')
-        try:
-            self.out.mkdir(parents=True, exist_ok=True)
-        except OSError as err:
-            raise UsageError(f'--out {self.out}: cannot create the folder ({err.strerror})') from None
+        make_output_folder(self.out)
         lease = DomainLease()
         self.domain_id = lease.domain_id
         self.say(f'[mission] on ROS domain {lease.domain_id} (to look at it: source scripts/env.sh; '
@@ -614,6 +609,16 @@ class Mission:
             raise Stop(1, f'sim time limit {self.cfg.duration_s:g} s reached with {done} of {total} hops done')
 
 
+def make_output_folder(out: Path) -> None:
+    """The run's output folder, created (UsageError naming --out if it cannot be)."""
+    if out.exists() and not out.is_dir():
+        raise UsageError(f'--out {out}: is a file, not a folder (choose another --out)')
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise UsageError(f'--out {out}: cannot create the folder ({err.strerror})') from None
+
+
 def run(config: Path | None, out: Path | None, hops: int | None, duration: float | None, realtime: bool,
         composed: bool = False, target_x: float | None = None, max_hops: int | None = None,
         seed: int | None = None) -> int:
@@ -652,6 +657,7 @@ def run(config: Path | None, out: Path | None, hops: int | None, duration: float
     cfg.composed = cfg.composed or composed
     out = Path(out) if out else Path(os.environ.get('DEPROVER_ROOT', '.')) / 'out' / time.strftime('mission-%Y%m%d-%H%M%S')
     hops = cfg.max_hops if math.isfinite(cfg.target_x_m) else len(cfg.schedule) if cfg.schedule else cfg.hops
+    make_output_folder(out)                  # a bad --out is named before anything is printed
     if math.isfinite(cfg.target_x_m):
         print(f'[mission] traverse to x = {cfg.target_x_m:g} m (within {TARGET_TOLERANCE_M:g} m), at most '
               f'{cfg.max_hops} hops' + (f', seed {cfg.seed}' if cfg.seed >= 0 else ''), flush=True)
