@@ -32,6 +32,19 @@ def _node_pids() -> set[int]:
     return {int(p) for p in out.stdout.split()}
 
 
+def _cut_copy(out: Path, tmp: Path, share: float, name: str = 'bag', metadata: bool = True) -> Path:
+    """A copy of the mission's bag with its MCAP file cut to `share` of its size (what a
+    SIGKILLed recorder leaves), without metadata.yaml unless `metadata`."""
+    import shutil
+    bag = tmp / name
+    shutil.copytree(out / 'bag', bag)
+    if not metadata:
+        (bag / 'metadata.yaml').unlink()
+    mcap = next(bag.glob('*.mcap'))
+    mcap.write_bytes(mcap.read_bytes()[: int(mcap.stat().st_size * share)])
+    return bag
+
+
 @pytest.fixture(scope='module')
 def mission(tmp_path_factory):
     tmp = tmp_path_factory.mktemp('mission')
@@ -231,17 +244,13 @@ def test_bad_mission_yaml_is_a_clear_error(tmp_path, doc, message):
 
 
 def test_analyze_reads_what_a_cut_bag_holds_and_says_what_was_cut(tmp_path, mission):
-    import shutil
     _, out = mission
     run = subprocess.run([CLI, 'analyze', str(tmp_path / 'nope')], capture_output=True, text=True, timeout=60)
     assert run.returncode == 2 and 'no such bag' in run.stderr and 'Traceback' not in run.stderr
     whole = json.loads(subprocess.run([CLI, 'analyze', str(out / 'bag'), '--json'], capture_output=True,
                                       text=True, timeout=120).stdout)
     assert whole['bag_damage'] is None
-    broken = tmp_path / 'broken'
-    shutil.copytree(out / 'bag', broken)
-    mcap = next(broken.glob('*.mcap'))
-    mcap.write_bytes(mcap.read_bytes()[: mcap.stat().st_size // 3])
+    broken = _cut_copy(out, tmp_path, 1 / 3, 'broken')
     run = subprocess.run([CLI, 'analyze', str(broken), '--json'], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0 and 'Traceback' not in run.stderr, run.stderr
     cut = json.loads(run.stdout)
@@ -260,13 +269,8 @@ def test_analyze_reads_what_a_cut_bag_holds_and_says_what_was_cut(tmp_path, miss
 
 
 def test_recover_rebuilds_a_closed_bag_from_a_cut_one(tmp_path, mission):
-    import shutil
     _, out = mission
-    bag = tmp_path / 'bag'
-    shutil.copytree(out / 'bag', bag)
-    (bag / 'metadata.yaml').unlink()
-    mcap = next(bag.glob('*.mcap'))
-    mcap.write_bytes(mcap.read_bytes()[: int(mcap.stat().st_size * 0.6)])
+    bag = _cut_copy(out, tmp_path, 0.6, metadata=False)
     run = subprocess.run([CLI, 'recover', str(bag), '--json'], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr
     rec = json.loads(run.stdout)
@@ -299,15 +303,9 @@ def test_a_sigkilled_orchestrator_leaves_no_node_running_and_a_closed_bag(tmp_pa
 
 def test_an_unclosed_bag_is_salvaged_up_to_its_last_flushed_chunk(tmp_path, mission):
     # what a SIGKILLed recorder leaves: the MCAP cut mid-chunk, no summary, no metadata.yaml
-    import shutil
-
     from deprover_sim.recording.salvage import salvage
     _, out = mission
-    bag = tmp_path / 'bag'
-    shutil.copytree(out / 'bag', bag)
-    (bag / 'metadata.yaml').unlink()
-    mcap = next(bag.glob('*.mcap'))
-    mcap.write_bytes(mcap.read_bytes()[: int(mcap.stat().st_size * 0.6)])
+    bag = _cut_copy(out, tmp_path, 0.6, metadata=False)
     _, n = salvage(bag)
     assert n > 1000 and (bag / 'metadata.yaml').exists() and (tmp_path / 'bag.unclosed').exists()
     run = subprocess.run([CLI, 'analyze', str(bag), '--json'], capture_output=True, text=True, timeout=120)

@@ -123,7 +123,7 @@ def _scenario(fault: Fault) -> dict:
 
 def _act(fault: Fault, proc: subprocess.Popen, out: Path) -> None:
     if fault.action == 'kill_orchestrator':
-        os.kill(proc.pid, signal.SIGKILL)
+        _signal([proc.pid], signal.SIGKILL)
         return
     if fault.action in ('kill', 'stop'):
         sig = signal.SIGKILL if fault.action == 'kill' else signal.SIGSTOP
