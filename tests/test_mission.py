@@ -390,18 +390,22 @@ def test_a_sigkilled_recorder_fails_the_mission_by_name_and_its_bag_is_recovered
 
 
 def test_the_fault_campaign_names_every_fault_and_leaves_nothing_running(tmp_path):
-    # three rows of `scripts/deprover faults` (the whole campaign, 14 rows, is in the README):
-    # a hung node, a sensor gone silent, a dropped motor command
+    # four rows of `scripts/deprover faults` (the whole campaign, 15 rows, is in the README):
+    # a hung node, a sensor gone silent, a dropped motor command, a hinge that seizes
     work = tmp_path / 'faults'
     run = subprocess.run([CLI, 'faults', '--json', '--out', str(work), '--only', 'stop_attitude_estimator',
-                          '--only', 'stale_sensor', '--only', 'dropped_motor_command'],
+                          '--only', 'stale_sensor', '--only', 'dropped_motor_command', '--only', 'stalled_hinge'],
                          capture_output=True, text=True, timeout=600)
     result = json.loads(run.stdout)
     rows = {r['fault']: r for r in result['rows']}
-    assert run.returncode == 0 and result['passed'] == result['total'] == 3, json.dumps(result, indent=1)
+    assert run.returncode == 0 and result['passed'] == result['total'] == 4, json.dumps(result, indent=1)
     assert rows['stop attitude_estimator']['failed_node'] == 'attitude_estimator'
     assert rows['stale sensor (/temperature silent)']['failed_node'] == 'plant'
     assert rows['dropped motor command']['failed_node'] == 'thermal_controller'
+    # the hinge the plant simulates; the controller saw it and went SAFE by itself
+    stalled = rows['stalled hinge']
+    assert stalled['failed_node'] == 'plant' and stalled['safe_by'] == 'onboard'
+    assert stalled['end_reason'].startswith('hinge stalled')
     for row in rows.values():
         assert row['exit_code'] == 1 and row['safe'] and row['bag_readable'] and row['orphans'] == 0
     assert json.loads((work / 'faults.json').read_text()) == result

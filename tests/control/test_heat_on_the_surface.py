@@ -113,11 +113,13 @@ def test_only_upright_rests_open(face):
 
 # ---------------------------------------------------------------- thermal hops
 def _heating(r: Rover, face: RestingAttitude, t0_k: float, seconds: float, rate_kps: float = RATE_KPS):
-    """Resting on `face`, heating at rate_kps, 1 s ticks; the output of each tick."""
-    outs = []
+    """Resting on `face`, heating at rate_kps, 1 s ticks; the output of each tick. A hop's push
+    moves the hinge 2 deg a second (no stall) and never lifts the rover off."""
+    outs, hinge = [], 0.0
     for _ in range(int(seconds)):
         temp = t0_k + rate_kps * r.t / NS_PER_S
-        outs.append(r.ground(seconds_to_ns(1.0), temp_k=temp, resting=face, resting_confidence=0.99))
+        hinge = hinge + math.radians(2.0) if r.core.state == S.HOP else 0.0
+        outs.append(r.ground(seconds_to_ns(1.0), temp_k=temp, resting=face, resting_confidence=0.99, hinge_rad=hinge))
     return outs
 
 

@@ -99,6 +99,10 @@ class ControllerConfig:
     settle_s: float = spec(3.0, 'on the ground, not rotating this long and still by the estimator (a resting '
                                 'face known): the hop is over', 's', lo=0.0, lo_open=True)
     max_push_s: float = spec(30.0, 'HOP without lift-off this long: aborted', 's', lo=0.0, lo_open=True)
+    hop_stall_s: float = spec(5.0, 'HOP: a push torque above twice the hinge\'s gravity load that has not moved the '
+                                   'hinge hop_stall_angle this long: hinge stalled, SAFE', 's', lo=0.0, lo_open=True)
+    hop_stall_angle_rad: float = spec(1.0, 'HOP: hinge travel that shows the push moves it', edge=DEG,
+                                      lo=0.0, hi=90.0, lo_open=True)
     lid_torque_nm: float = spec(5e-3, 'torque limit of the lid angle loop', 'N m', lo=0.0, lo_open=True)
     lid_rate_radps: float = spec(1.0, 'rate limit of the lid angle loop', 'rad/s', lo=0.0, lo_open=True)
     closed_tolerance_rad: float = spec(5.0, 'hinge within this of 0 at touchdown: landed closed', edge=DEG,
@@ -288,6 +292,7 @@ class ThermalControllerCore:
         self.now_ns = 0
         self.hop_torque = 0.0
         self.hop_start_ns = 0
+        self.hop_hinge_ref = (0.0, 0)            # HOP: the hinge angle [rad] and when it was last this far [ns]
         self.liftoff_ns: int | None = None
         self.touchdown_ns: int | None = None
         self.ground_since_ns: int | None = None
@@ -334,8 +339,8 @@ class ThermalControllerCore:
         return self.edges.phase
 
     # ------------------------------------------------------------------ helpers
-    def _event(self, severity: Severity, code: EventCode, text: str, **values: float) -> None:
-        self._pending_events.append(CoreEvent.of(severity, code, text, **values))
+    def _event(self, severity: Severity, code: EventCode, text: str, subject: str = '', **values: float) -> None:
+        self._pending_events.append(CoreEvent.of(severity, code, text, subject, **values))
 
     def _go(self, state: S, reason: str, severity: Severity = Severity.ACTIVITY_HI) -> None:
         if state != self.state:
@@ -518,6 +523,7 @@ class ThermalControllerCore:
             plan_why = f'; {self._thermal_why}'
         self.hop_torque = torque
         self.hop_start_ns = self.now_ns
+        self.hop_hinge_ref = (self.last_hinge, self.now_ns)
         self.liftoff_ns = self.touchdown_ns = None
         self.liftoff_v = (math.nan, math.nan)
         self._event(Severity.ACTIVITY_HI, EventCode.HOP_STARTED,
@@ -527,6 +533,18 @@ class ThermalControllerCore:
                     resting_confidence=self.resting_confidence, estimated_x_m=self.position_x,
                     manoeuvre_code=MANOEUVRES.index(manoeuvre), thermal=float(thermal))
         self._go(S.HOP, self._thermal_why if thermal else f'hop goal accepted: {torque:.4g} N m')
+
+    def _hinge_stalled(self) -> bool:
+        """HOP on the ground: for the last hop_stall_s the push has not moved the hinge
+        hop_stall_angle, though its torque is over twice the largest gravity load on the hinge
+        (the lid's or the main body's weight about it), so gravity cannot be what holds it."""
+        c = self.cfg
+        angle, since_ns = self.hop_hinge_ref
+        if abs(self.last_hinge - angle) >= c.hop_stall_angle_rad:
+            self.hop_hinge_ref = (self.last_hinge, self.now_ns)
+            return False
+        return (self.now_ns - since_ns >= seconds_to_ns(c.hop_stall_s)
+                and self.hop_torque > 2.0 * c.rover.hinge_gravity_torque_nm)
 
     def _stuck(self, face: RestingAttitude, target_x_m: float) -> bool:
         """The last traverse hop was a swing from this face that left the rover on it without
@@ -684,6 +702,17 @@ class ThermalControllerCore:
         if self.state == S.HOP:
             if self.phase == Phase.IN_FLIGHT:
                 self._flight_law(x, 'lift-off')
+            elif self._hinge_stalled():
+                angle, since_ns = self.hop_hinge_ref
+                moved, still_s = abs(self.last_hinge - angle), (self.now_ns - since_ns) / NS_PER_S
+                push_s = (self.now_ns - self.hop_start_ns) / NS_PER_S
+                why = (f'hinge stalled: {math.degrees(moved):.2f} deg in the last {still_s:.1f} s of a '
+                       f'{self.hop_torque:.3g} N m push (gravity holds at most '
+                       f'{self.cfg.rover.hinge_gravity_torque_nm:.2g} N m)')
+                # about the encoder that shows it (its publisher stands for the hinge's hardware)
+                self._event(Severity.WARNING_HI, EventCode.HINGE_STALL, why, '/joint_states', hinge_moved_rad=moved,
+                            torque_nm=self.hop_torque, push_s=push_s)
+                self._enter_safe(why)
             elif (self.now_ns - self.hop_start_ns > seconds_to_ns(c.max_push_s)
                   or self.last_hinge > c.open_rad - NEAR_END_OF_TRAVEL_RAD):
                 self._end_hop(False, 'no lift-off: hinge travel or push time used up')

@@ -64,6 +64,7 @@ class EventCode(IntEnum):
     HOP_STARTED = 17            # queue_position (0: the head), torque_nm
     HOP_FINISHED = 18           # success (1/0), flight_time_s, liftoff_speed_mps
     GOALS_ABORTED = 19          # count: queued goals dropped (SAFE)
+    HINGE_STALL = 20            # hinge_moved_rad, torque_nm, push_s: a hop's push left the hinge still (SAFE)
 
 
 class Opcode(IntEnum):

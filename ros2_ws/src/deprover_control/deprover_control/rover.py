@@ -97,6 +97,13 @@ class RoverDescription:
         return hinge_offsets(self.width_m, self.height_a_m, self.height_b_m)[1]
 
     @property
+    def hinge_gravity_torque_nm(self) -> float:
+        """The larger body's weight times its lever about the hinge: an upper bound of the
+        gravity torque on the hinge in any pose [N m]."""
+        lever_a, lever_b = math.hypot(*self.hinge_in_a), math.hypot(*self.hinge_in_b)
+        return self.gravity_mps2 * max(self.mass_a_kg * lever_a, self.mass_b_kg * lever_b)
+
+    @property
     def escape_velocity_mps(self) -> float:
         """sqrt(2 g R) [m/s]."""
         return escape_velocity_mps(self.gravity_mps2, self.body_radius_m)

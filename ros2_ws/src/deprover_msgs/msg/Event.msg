@@ -31,6 +31,8 @@ uint16 CODE_HOP_STARTED=17      # queue_position, torque_nm [N m], resting_attit
                                 #   estimated_x_m [m], manoeuvre_code, thermal (1: the controller's own thermal hop)
 uint16 CODE_HOP_FINISHED=18     # success (1/0), flight_time_s [s], liftoff_speed_mps [m/s]
 uint16 CODE_GOALS_ABORTED=19    # count: queued hop goals dropped (SAFE)
+uint16 CODE_HINGE_STALL=20      # hinge_moved_rad [rad], torque_nm [N m], push_s [s]: a hop's push torque, enough
+                                #   to move the hinge against gravity, left it still (the controller goes SAFE)
 
 std_msgs/Header header          # stamp = sim time of the event
 uint32 id                       # event id, unique per source [-]
@@ -39,5 +41,6 @@ string source                   # emitting component (node name)
 uint16 code                     # one of the CODE_* above
 string[] value_names            # names of the values, as listed per code
 float64[] values                # the values, same length as value_names [SI]
-string subject                  # what it is about: a topic (LOCKSTEP_TIMEOUT), empty if nothing in particular
+string subject                  # what it is about: a topic (LOCKSTEP_TIMEOUT: the late one; HINGE_STALL:
+                                #   /joint_states, the encoder that shows it), empty if nothing in particular
 string text                     # human-readable description with values and units

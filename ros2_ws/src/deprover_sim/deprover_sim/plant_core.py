@@ -179,6 +179,7 @@ class PlantCore:
         self.temp_k = float(cfg.thermal.initial_temp_k)
         self.rng = np.random.default_rng(cfg.seed)
         self.hops_completed = 0
+        self.jam_rad: float | None = None    # a jammed hinge's angle (fault injection), None: free [rad]
         self._flew = False
         self.touched = [bool(z < CONTACT_SWITCH_M) for z in self.model.corner_heights(self.y)]
         self._h = 1e-4
@@ -193,7 +194,15 @@ class PlantCore:
         self.truth = self._truth(self._exposure(self.y))
 
     # ---------------------------------------------------------------- motor
+    def jam_hinge(self) -> None:
+        """From now the hinge is jammed at its present angle (a seized gear train): it holds
+        like the closed stop, with the same penalty material on both sides, and no motor torque
+        reaches it."""
+        self.jam_rad = float(self.y[5] - self.y[2])
+
     def _torque(self, t: float, theta: float, theta_dot: float) -> float:
+        if self.jam_rad is not None:
+            return -self.model.k_stop * (theta - self.jam_rad) - self.model.c_stop * theta_dot
         if not self.enable:
             return 0.0
         m = self.cfg.motor
@@ -214,7 +223,8 @@ class PlantCore:
         self.duty = duty if math.isfinite(duty) else 0.0
         self.enable = bool(enable) and math.isfinite(duty)
         t0, t1 = self.t_s, (self.t_ns + dt_ns) / NS_PER_S
-        no_torque = not self.enable or self.duty == 0.0
+        # (a jammed hinge is rigid: the rest and ballistic paths hold whatever the duty)
+        no_torque = not self.enable or self.duty == 0.0 or self.jam_rad is not None
         touched = [z < CONTACT_SWITCH_M for z in self.model.corner_heights(self.y)]
         self._thermal_mark(t0, self.y)
         self._imu_mark(t0, self.y)

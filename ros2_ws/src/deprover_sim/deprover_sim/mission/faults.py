@@ -4,11 +4,11 @@ processes left.
 
 A fault is an action on a running mission (SIGKILL or SIGSTOP a node, SIGKILL the orchestrator)
 or a fault injected through a node parameter (a sensor that goes silent, a NaN gyro sample, a
-dropped motor command). Every row must pass:
+dropped motor command, a hinge that seizes). Every row must pass:
   detected     the mission ended non-zero naming a cause (or, for a fault the onboard software
                tolerates by design, the event that reports it was recorded)
   node_named   summary.json's failed_node is the node at fault (the publisher of a silent or
-               dropped topic); for a tolerated fault: its event came from the node that must
+               dropped topic; the plant for the hinge it simulates); for a tolerated fault: its event came from the node that must
                detect it and the mission still succeeded; None where no summary can exist (the
                orchestrator killed)
   safe         the controller recorded SAFE, safe_by saying who put it there: 'onboard' (its own
@@ -71,7 +71,9 @@ def _faults() -> list[Fault]:
              Fault('NaN sensor (one gyro sample)', 'inject', 'attitude_estimator',
                    {'plant': {'inject_nan_imu_tick': 150}}, tolerated=True, event_code=EventCode.SAMPLE_REJECTED),
              Fault('dropped motor command', 'inject', 'thermal_controller',
-                   {'thermal_controller': {'inject_drop_command_tick': 150}})]
+                   {'thermal_controller': {'inject_drop_command_tick': 150}}),
+             # the hinge seizes before the hop: its push cannot open the lid
+             Fault('stalled hinge', 'inject', 'plant', {'plant': {'inject_hinge_stall_tick': 0}})]
     return rows
 
 

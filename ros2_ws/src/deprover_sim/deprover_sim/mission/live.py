@@ -20,6 +20,8 @@ from deprover_msgs.msg import ControllerState, Event
 from deprover_msgs.srv import Command
 
 RECORDER = 1      # the bag recorder's subscription on every topic
+# events that fail a mission at once, naming the publisher of their subject topic
+FAULT_CODES = (EventCode.LOCKSTEP_TIMEOUT, EventCode.HINGE_STALL)
 
 
 class LiveLink:
@@ -47,7 +49,7 @@ class LiveLink:
         self.node.create_subscription(ControllerState, '/controller/state', self._on_state, STATE_QOS)
         self.node.create_subscription(Event, '/events', self._on_event, EVENT_QOS)
         self.start_pub = self.node.create_publisher(Empty, '/mission/start', STATE_QOS)
-        self.faults: list = []                     # LOCKSTEP_TIMEOUT events, in arrival order
+        self.faults: list = []                     # FAULT_CODES events, in arrival order
         self.hop = ActionClient(self.node, Hop, '/hop', result_service_qos_profile=HOP_RESULT_QOS)
         self.cmd = self.node.create_client(Command, '/controller/command')
         self._results: list = []                   # per queued goal: its result future
@@ -62,7 +64,7 @@ class LiveLink:
                 self.plant_beats += 1
 
     def _on_event(self, msg) -> None:
-        if msg.code == EventCode.LOCKSTEP_TIMEOUT:
+        if msg.code in FAULT_CODES:
             self.faults.append(msg)
         elif msg.code == EventCode.SIMULATION_END and msg.source == 'plant':
             values = dict(zip(msg.value_names, msg.values))

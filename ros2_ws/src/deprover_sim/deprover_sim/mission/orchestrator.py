@@ -26,7 +26,7 @@ from pathlib import Path
 import yaml
 
 from deprover_control.controller import MAX_HOP_GOALS
-from deprover_control.enums import HopStart
+from deprover_control.enums import EventCode, HopStart
 from deprover_sim import yaml12
 from deprover_sim.errors import UsageError
 from deprover_sim.system.graph import SHARED, parameter_names, start_process, with_shared, yaml_params
@@ -593,13 +593,17 @@ class Mission:
         raise Stop(0, why)
 
     def _check_faults(self, link) -> None:
-        """A lockstep timeout fails the mission, naming the node that did not publish."""
+        """A lockstep timeout fails the mission, naming the node that did not publish; a stalled
+        hinge names the node that stands for the hinge's hardware (the encoder's publisher)."""
         if link.faults:
             from deprover_sim import icd
             ev = link.faults[0]
             topic = icd.BY_NAME.get(ev.subject)
             node = topic.publisher if topic is not None else ev.source
             self.failed_node = node
+            if ev.code == EventCode.HINGE_STALL:
+                raise Stop(1, f'hinge stalled: the hinge {node} simulates does not move (reported by {ev.source}: '
+                              f'{ev.text}); commanded SAFE')
             raise Stop(1, f'lockstep timeout: {node} did not publish {ev.subject} in time '
                           f'(reported by {ev.source}: {ev.text}); commanded SAFE')
 

@@ -69,6 +69,8 @@ class PlantNodeSettings:
                                               '/contact_switches'))
     inject_silent_tick: int = spec(-1, 'fault injection: the tick from which inject_silent_sensor publishes '
                                        'nothing (-1: never)', lo=-1)
+    inject_hinge_stall_tick: int = spec(-1, 'fault injection: the hinge jams at its angle at this tick, no motor '
+                                            'torque reaches it (-1: never)', lo=-1)
 
 
 def _body(b) -> BodyState2D:
@@ -104,6 +106,7 @@ class PlantNode(Node):
             raise ParameterError('parameters inject_silent_sensor and inject_silent_tick go together: a topic and '
                                  f'a tick >= 0, or neither (got {s.inject_silent_sensor!r}, {s.inject_silent_tick})')
         self.silent = (s.inject_silent_sensor, s.inject_silent_tick)
+        self.hinge_stall_tick = s.inject_hinge_stall_tick
         self.prev_ns: int | None = None          # stamp of the previous tick published
         self.period_ns = self.dt_ns              # the next step, from the tick's /motor/pwm
         sq = sensor_qos(s.reliable_sensors)
@@ -175,6 +178,8 @@ class PlantNode(Node):
         step_ns = self.period_ns if self.mode == 'lockstep' else self.dt_ns
         if self.max_sim_ns > 0:
             step_ns = min(step_ns, self.max_sim_ns - self.core.t_ns)
+        if self.tick == self.hinge_stall_tick:
+            self.core.jam_hinge()
         self.core.step(self.duty, self.enable, step_ns)
         self.tick += 1
         if self.max_sim_ns > 0 and self.core.t_ns >= self.max_sim_ns:
