@@ -10,7 +10,8 @@ import math
 import pytest
 
 from deprover_control.params import ConfigError
-from deprover_control.controller import ControllerConfig, Inputs, PhaseEdges, ThermalControllerCore
+from deprover_control.controller import (HINGE_STALL_LOAD_FACTOR, ControllerConfig, Inputs, PhaseEdges,
+                                         ThermalControllerCore)
 from deprover_control.enums import ControllerStateId as S
 from deprover_control.enums import EventCode, HopMode, HopStart, MotorMode, Opcode, Phase, Severity, Status
 from deprover_control.units import NS_PER_S, kelvin, seconds_to_ns
@@ -374,60 +375,66 @@ def test_hop_aborts_just_after_max_push_s_without_liftoff():
 
 # ---------------------------------------------------------------------- HOP -> SAFE (hinge stalled)
 STALL_NS = seconds_to_ns(CFG.hop_stall_s)
-GRAVITY_HOLD_NM = CFG.rover.hinge_gravity_torque_nm
+LOAD_NM = CFG.rover.hinge_gravity_torque_nm
+PUSH_NS = seconds_to_ns(CFG.max_push_s)
 
 
-def _push(r: Rover, hinge_of_t, until_ns: int):
-    """Ground ticks of a push with the hinge at hinge_of_t(t since the hop started [s]); the last output."""
+def _push(r: Rover, hinge_of_t, until_ns: int, **fields):
+    """Ground ticks of a push, the hinge at hinge_of_t(s since the push began), while in HOP up
+    to until_ns after the push began; the last output."""
     t_hop, out = r.t, None
-    while r.t < until_ns and r.core.state == S.HOP:
-        out = r.ground(hinge_rad=hinge_of_t((r.t + TICK_NS - t_hop) / NS_PER_S))
+    while r.t - t_hop < until_ns and r.core.state == S.HOP:
+        out = r.ground(hinge_rad=hinge_of_t((r.t + TICK_NS - t_hop) / NS_PER_S), **fields)
     return out
 
 
-@pytest.mark.parametrize('jam_s', [0.0, 2.0, 11.3], ids=['before the push', 'mid-push', 'late'])
-def test_a_hinge_that_stops_moving_under_the_push_is_a_stall_hop_stall_s_later(jam_s):
+def test_a_hinge_that_does_not_move_under_the_push_is_a_stall_at_hop_stall_s():
     r = Rover().into(S.CLOSED)
     r.hop()
     t_hop = r.t
-    rate = 0.2                                       # rad/s while it moves (1 deg in 87 ms)
-    out = _push(r, lambda t: rate * min(t, jam_s), t_hop + seconds_to_ns(CFG.max_push_s))
+    out = _push(r, lambda t: 0.5 * CFG.hop_stall_angle_rad, PUSH_NS)
     assert out.state == S.SAFE and out.reason.startswith('hinge stalled')
-    # stalled from the last tick that moved it hop_stall_angle (within a tick)
-    assert abs((r.t - t_hop) / NS_PER_S - (jam_s + CFG.hop_stall_s)) <= 2 * TICK_NS / NS_PER_S
+    # the first tick at or after hop_stall_s (ticks of 20 ms from the push's start)
+    assert r.t - t_hop == STALL_NS
     stall = [e for e in out.events if e.code == EventCode.HINGE_STALL]
-    assert len(stall) == 1 and stall[0].severity == Severity.WARNING_HI and stall[0].subject == '/joint_states'
-    assert stall[0].value('torque_nm') == HOP_TORQUE_NM and stall[0].value('hinge_moved_rad') < CFG.hop_stall_angle_rad
+    assert len(stall) == 1 and stall[0].severity == Severity.WARNING_HI
+    assert stall[0].value('torque_nm') == HOP_TORQUE_NM
+    assert stall[0].value('hinge_moved_rad') == pytest.approx(0.5 * CFG.hop_stall_angle_rad, rel=1e-12)
+    assert stall[0].value('push_s') == CFG.hop_stall_s
     assert out.hop_done.success is False and 'hinge stalled' in out.hop_done.reason
     assert out.command.mode != MotorMode.TORQUE
 
 
-def test_a_push_that_keeps_the_hinge_moving_is_no_stall():
+def test_a_hinge_that_moved_and_then_stopped_is_no_stall_the_push_times_out():
+    # later in a swing the ground can block the hinge (a body reaching it): not judged
     r = Rover().into(S.CLOSED)
     r.hop()
-    out = _push(r, lambda t: SLOW_PUSH_RADPS * t, r.t + seconds_to_ns(CFG.max_push_s) - TICK_NS)
-    assert out.state == S.HOP
+    out = _push(r, lambda t: 0.2 * min(t, 1.0), PUSH_NS + TICK_NS)
+    assert out.state == S.CLOSED and 'no lift-off' in out.hop_done.reason
     assert not [e for e in r.events if e.code == EventCode.HINGE_STALL]
 
 
-def test_a_push_gravity_can_hold_is_not_called_a_stall():
-    # at most twice the hinge's gravity load: a still hinge may be the weight, not a fault
+@pytest.mark.parametrize('torque_nm, state', [
+    (HINGE_STALL_LOAD_FACTOR * LOAD_NM, S.CLOSED),               # the weight may hold it: the push times out
+    (HINGE_STALL_LOAD_FACTOR * LOAD_NM * (1 + 1e-9), S.SAFE)])   # above: a stall
+def test_a_still_push_the_weight_could_hold_is_not_called_a_stall(torque_nm, state):
     r = Rover().into(S.CLOSED)
-    r.hop(2.0 * GRAVITY_HOLD_NM)
-    out = _push(r, lambda t: 0.0, r.t + 2 * STALL_NS)
+    r.hop(torque_nm)
+    out = _push(r, lambda t: 0.0, PUSH_NS + TICK_NS)
+    assert out.state == state
+    assert bool([e for e in r.events if e.code == EventCode.HINGE_STALL]) == (state == S.SAFE)
+
+
+def test_without_fresh_encoder_samples_the_push_is_not_judged():
+    r = Rover().into(S.CLOSED)
+    r.hop()
+    out = _push(r, lambda t: math.nan, STALL_NS + 10 * TICK_NS)
     assert out.state == S.HOP
-    r2 = Rover().into(S.CLOSED)
-    r2.hop(2.0 * GRAVITY_HOLD_NM * (1 + 1e-9))
-    assert _push(r2, lambda t: 0.0, r2.t + 2 * STALL_NS).state == S.SAFE
 
 
 def test_the_gravity_load_on_the_hinge_is_the_heavier_lever():
-    rover = CFG.rover
-    lever_a, lever_b = math.hypot(*rover.hinge_in_a), math.hypot(*rover.hinge_in_b)
-    g = rover.gravity_mps2
-    assert GRAVITY_HOLD_NM == pytest.approx(g * max(rover.mass_a_kg * lever_a, rover.mass_b_kg * lever_b), rel=1e-15)
     # the default rover: B (0.96 kg, 0.12 x 0.096 m, the hinge at its corner) is the heavier lever
-    assert GRAVITY_HOLD_NM == pytest.approx(1e-4 * 9.80665 * 0.96 * math.hypot(0.06, 0.048), rel=1e-9)
+    assert LOAD_NM == pytest.approx(1e-4 * 9.80665 * 0.96 * math.hypot(0.06, 0.048), rel=1e-9)
 
 
 END_OF_TRAVEL = CFG.open_rad - 0.05

@@ -48,6 +48,9 @@ REST_REACHED_RAD = math.radians(0.5)        # ... within this of that target: re
 REST_CLOSED_RAD = 0.01             # rest cooling: swung back within this of the stop (and still): closed
 COMMANDED_SAFE_REASON = 'SAFE commanded'   # the reason of a SAFE entered on the SAFE command
 REST_BLOCKED_S = 3600.0            # rest cooling: after a swing open that stalled, none for this long
+# a HOP push over this many times the largest gravity load on the hinge moves it (on every face
+# the real dynamics move it 1 deg within 1.7 s at this factor: tests/sim/test_hinge_jam.py)
+HINGE_STALL_LOAD_FACTOR = 2.0
 
 
 @dataclass(frozen=True)
@@ -99,10 +102,12 @@ class ControllerConfig:
     settle_s: float = spec(3.0, 'on the ground, not rotating this long and still by the estimator (a resting '
                                 'face known): the hop is over', 's', lo=0.0, lo_open=True)
     max_push_s: float = spec(30.0, 'HOP without lift-off this long: aborted', 's', lo=0.0, lo_open=True)
-    hop_stall_s: float = spec(5.0, 'HOP: a push torque above twice the hinge\'s gravity load that has not moved the '
-                                   'hinge hop_stall_angle this long: hinge stalled, SAFE', 's', lo=0.0, lo_open=True)
-    hop_stall_angle_rad: float = spec(1.0, 'HOP: hinge travel that shows the push moves it', edge=DEG,
-                                      lo=0.0, hi=90.0, lo_open=True)
+    hop_stall_s: float = spec(5.0, 'HOP: a push (torque above HINGE_STALL_LOAD_FACTOR x the hinge\'s gravity load) '
+                                   'that has not moved the hinge hop_stall_angle from where it began, this long '
+                                   'after it began, on the ground all along: hinge stalled, SAFE', 's',
+                              lo=0.0, lo_open=True)
+    hop_stall_angle_rad: float = spec(1.0, 'HOP: hinge travel from the push\'s start that shows it moves the hinge',
+                                      edge=DEG, lo=0.0, hi=90.0, lo_open=True)
     lid_torque_nm: float = spec(5e-3, 'torque limit of the lid angle loop', 'N m', lo=0.0, lo_open=True)
     lid_rate_radps: float = spec(1.0, 'rate limit of the lid angle loop', 'rad/s', lo=0.0, lo_open=True)
     closed_tolerance_rad: float = spec(5.0, 'hinge within this of 0 at touchdown: landed closed', edge=DEG,
@@ -292,7 +297,8 @@ class ThermalControllerCore:
         self.now_ns = 0
         self.hop_torque = 0.0
         self.hop_start_ns = 0
-        self.hop_hinge_ref = (0.0, 0)            # HOP: the hinge angle [rad] and when it was last this far [ns]
+        self.hop_hinge0 = 0.0                    # HOP: the hinge angle when the push began [rad]
+        self.hinge_ns: int | None = None         # stamp of the last finite encoder sample [ns]
         self.liftoff_ns: int | None = None
         self.touchdown_ns: int | None = None
         self.ground_since_ns: int | None = None
@@ -339,8 +345,8 @@ class ThermalControllerCore:
         return self.edges.phase
 
     # ------------------------------------------------------------------ helpers
-    def _event(self, severity: Severity, code: EventCode, text: str, subject: str = '', **values: float) -> None:
-        self._pending_events.append(CoreEvent.of(severity, code, text, subject, **values))
+    def _event(self, severity: Severity, code: EventCode, text: str, **values: float) -> None:
+        self._pending_events.append(CoreEvent.of(severity, code, text, **values))
 
     def _go(self, state: S, reason: str, severity: Severity = Severity.ACTIVITY_HI) -> None:
         if state != self.state:
@@ -523,7 +529,7 @@ class ThermalControllerCore:
             plan_why = f'; {self._thermal_why}'
         self.hop_torque = torque
         self.hop_start_ns = self.now_ns
-        self.hop_hinge_ref = (self.last_hinge, self.now_ns)
+        self.hop_hinge0 = self.last_hinge
         self.liftoff_ns = self.touchdown_ns = None
         self.liftoff_v = (math.nan, math.nan)
         self._event(Severity.ACTIVITY_HI, EventCode.HOP_STARTED,
@@ -534,17 +540,23 @@ class ThermalControllerCore:
                     manoeuvre_code=MANOEUVRES.index(manoeuvre), thermal=float(thermal))
         self._go(S.HOP, self._thermal_why if thermal else f'hop goal accepted: {torque:.4g} N m')
 
-    def _hinge_stalled(self) -> bool:
-        """HOP on the ground: for the last hop_stall_s the push has not moved the hinge
-        hop_stall_angle, though its torque is over twice the largest gravity load on the hinge
-        (the lid's or the main body's weight about it), so gravity cannot be what holds it."""
+    def _hinge_stall_why(self) -> str | None:
+        """Why the push is a stalled hinge, or None. HOP on the ground since the push began
+        (never lifted off), hop_stall_s after it began, with a fresh encoder sample: the hinge
+        is still within hop_stall_angle of where it began, though the torque is over
+        HINGE_STALL_LOAD_FACTOR times the largest gravity load on the hinge (one body's weight
+        about it), so the weight cannot be what holds it. Only the push's start is judged: later
+        in a swing the ground itself can block the hinge (a body reaching it), which ends as a
+        hop without lift-off after max_push_s."""
         c = self.cfg
-        angle, since_ns = self.hop_hinge_ref
-        if abs(self.last_hinge - angle) >= c.hop_stall_angle_rad:
-            self.hop_hinge_ref = (self.last_hinge, self.now_ns)
-            return False
-        return (self.now_ns - since_ns >= seconds_to_ns(c.hop_stall_s)
-                and self.hop_torque > 2.0 * c.rover.hinge_gravity_torque_nm)
+        push_ns = self.now_ns - self.hop_start_ns
+        moved = abs(self.last_hinge - self.hop_hinge0)
+        load = c.rover.hinge_gravity_torque_nm
+        if (self.liftoff_ns is not None or self.hinge_ns != self.now_ns or push_ns < seconds_to_ns(c.hop_stall_s)
+                or moved >= c.hop_stall_angle_rad or self.hop_torque <= HINGE_STALL_LOAD_FACTOR * load):
+            return None
+        return (f'hinge stalled: {math.degrees(moved):.2f} deg in {push_ns / NS_PER_S:.1f} s of a '
+                f'{self.hop_torque:.3g} N m push (gravity holds at most {load:.2g} N m)')
 
     def _stuck(self, face: RestingAttitude, target_x_m: float) -> bool:
         """The last traverse hop was a swing from this face that left the rover on it without
@@ -668,6 +680,7 @@ class ThermalControllerCore:
             self._attitude = x.attitude_rad
         if x.hinge_rad is not None and math.isfinite(x.hinge_rad):
             self.last_hinge = x.hinge_rad
+            self.hinge_ns = x.stamp_ns
         if x.hinge_rate_radps is not None and math.isfinite(x.hinge_rate_radps):
             self.last_hinge_rate = x.hinge_rate_radps
         if x.rate_radps is not None and math.isfinite(x.rate_radps):
@@ -702,16 +715,10 @@ class ThermalControllerCore:
         if self.state == S.HOP:
             if self.phase == Phase.IN_FLIGHT:
                 self._flight_law(x, 'lift-off')
-            elif self._hinge_stalled():
-                angle, since_ns = self.hop_hinge_ref
-                moved, still_s = abs(self.last_hinge - angle), (self.now_ns - since_ns) / NS_PER_S
-                push_s = (self.now_ns - self.hop_start_ns) / NS_PER_S
-                why = (f'hinge stalled: {math.degrees(moved):.2f} deg in the last {still_s:.1f} s of a '
-                       f'{self.hop_torque:.3g} N m push (gravity holds at most '
-                       f'{self.cfg.rover.hinge_gravity_torque_nm:.2g} N m)')
-                # about the encoder that shows it (its publisher stands for the hinge's hardware)
-                self._event(Severity.WARNING_HI, EventCode.HINGE_STALL, why, '/joint_states', hinge_moved_rad=moved,
-                            torque_nm=self.hop_torque, push_s=push_s)
+            elif (why := self._hinge_stall_why()) is not None:
+                self._event(Severity.WARNING_HI, EventCode.HINGE_STALL, why,
+                            hinge_moved_rad=abs(self.last_hinge - self.hop_hinge0), torque_nm=self.hop_torque,
+                            push_s=(self.now_ns - self.hop_start_ns) / NS_PER_S)
                 self._enter_safe(why)
             elif (self.now_ns - self.hop_start_ns > seconds_to_ns(c.max_push_s)
                   or self.last_hinge > c.open_rad - NEAR_END_OF_TRAVEL_RAD):

@@ -215,6 +215,7 @@ class PlantCore:
         """Advance by dt_ns with the PWM held; NaN duty is treated as 0 (and not applied).
 
         Three paths, each exact for what it covers: at rest on the ground with no hinge torque
+        (or the hinge jammed)
         the mechanical state is an equilibrium and only the thermal model advances; in free
         flight with no torque and the hinge still the rover is one rigid body (closed-form
         ballistic motion up to a touchdown inside the step); otherwise the contact DAE is
@@ -399,7 +400,7 @@ class PlantCore:
         return (self._noisy(angle, self.cfg.sun) % (2 * math.pi), irradiance if visible else 0.0, visible)
 
     def encoder(self, dt_s: float) -> tuple[float, float, float]:
-        """Hinge angle [rad], rate [rad/s], motor torque [N m]."""
+        """Hinge angle [rad], rate [rad/s], hinge torque [N m] (the motor's; a jammed hinge's reaction)."""
         tr = self.truth
         return (self._noisy(tr.hinge_rad, self.cfg.encoder),
                 tr.hinge_rate_radps + (self.cfg.encoder.std / dt_s) * float(self.rng.standard_normal()) * 0.1,

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.clock import Clock, ClockType
@@ -44,6 +44,9 @@ FEEDBACK_PERIOD_NS = NS_PER_S      # Hop feedback at least this often (and on a 
 TICKS_STOPPED_NS = 200_000_000     # no tick for this long: the timer commands (SAFE still closes)
 CHANNEL_TOPICS = {'attitude': '/attitude', 'joint': '/joint_states', 'temp': '/temperature'}
 CHANNEL_STALE = {'attitude': 'attitude estimate stale', 'joint': 'encoder stale', 'temp': 'temperature stale'}
+# the subject of the core's fault events: the topic that shows the fault (a stalled hinge: the
+# encoder, whose publisher stands for the hinge's hardware)
+EVENT_SUBJECTS = {EventCode.HINGE_STALL: CHANNEL_TOPICS['joint']}
 
 
 @dataclass(frozen=True)
@@ -160,7 +163,7 @@ class ThermalControllerNode(Node):
     # ---------------------------------------------------------------- outputs
     def _emit(self, out: Output, stamp_ns: int, publish_command: bool = True) -> None:
         for ev in out.events:
-            self.health.event(ev)
+            self.health.event(replace(ev, subject=EVENT_SUBJECTS.get(ev.code, ev.subject)))
         if publish_command:
             c = out.command
             key = (c.mode, c.target, c.max_torque_nm, c.max_rate_radps)

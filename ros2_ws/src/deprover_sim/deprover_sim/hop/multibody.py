@@ -68,14 +68,21 @@ class ContactModes:
 
 
 class TwoBodyModel:
-    """Forces and equations of motion of the rover on flat ground."""
+    """Forces and equations of motion of the rover on a flat ground plane, level or inclined.
+
+    The frame is the ground's: x along it, z along its normal. On a slope of angle alpha
+    (`slope_rad`, > 0: the ground descends toward +x) gravity is rotated against the normal:
+    g_x = g sin(alpha), g_z = g cos(alpha)."""
 
     def __init__(self, geometry: RoverGeometry, contact: GroundContact, gravity_mps2: float,
                  reflected_inertia_kgm2: float = 0.0, alpha: float = BAUMGARTE_ALPHA,
-                 beta: float = BAUMGARTE_BETA) -> None:
+                 beta: float = BAUMGARTE_BETA, slope_rad: float = 0.0) -> None:
         self.geometry = geometry
         self.contact = contact
-        self.g = gravity_mps2
+        self.g = gravity_mps2                        # magnitude [m/s^2]
+        self.slope_rad = slope_rad
+        self.g_x = gravity_mps2 * math.sin(slope_rad)   # along the ground (downhill +x) [m/s^2]
+        self.g_z = gravity_mps2 * math.cos(slope_rad)   # into the ground [m/s^2]
         self.jr = reflected_inertia_kgm2
         self.alpha, self.beta = alpha, beta
         g = geometry
@@ -105,7 +112,7 @@ class TwoBodyModel:
             stop = -self.k_stop * theta - self.c_stop * thd
             if stop > 0.0:
                 tin += stop
-        f = [0.0, -self.ma * self.g, -tin, 0.0, -self.mb * self.g, tin]
+        f = [self.ma * self.g_x, -self.ma * self.g_z, -tin, self.mb * self.g_x, -self.mb * self.g_z, tin]
         ds = [0.0] * N_CORNERS
         forces = [(0.0, 0.0)] * N_CORNERS
         ca, sa_, cb, sb_ = math.cos(pa), math.sin(pa), math.cos(pb), math.sin(pb)

@@ -42,6 +42,7 @@ REST_SPEED_MPS = 1e-6         # at rest: centre-of-mass speed below this ...
 REST_SPIN_RADPS = 1e-5        # ... and body rates below this
 REST_AFTER_S = 0.2            # ... not before this long after a touchdown
 STALL_S = 0.5                 # push phase at rest this long: the torque cannot move the rover
+MAX_SLOPE_RAD = math.radians(45.0)   # steepest ground: beyond, the closed rover (r = h) tips over by itself
 
 
 class HopPhase(str, Enum):
@@ -64,6 +65,17 @@ class StopReason(str, Enum):
     STALLED = 'stalled'            # the push cannot move the rover
 
 
+class EndReason(str, Enum):
+    """How a hop simulation ended (HopResult.end_reason)."""
+
+    NO_LIFTOFF = 'no-liftoff'          # the push ended without a lift-off (end of travel held, or stalled)
+    FIRST_TOUCHDOWN = 'first-touchdown'   # at the first touchdown (to_rest off)
+    REST = 'rest'                      # at rest on the ground after the bounces
+    MAX_BOUNCES = 'max-bounces'        # still bouncing after max_bounces
+    CONTACT_TIME = 'contact-time'      # on the ground, not at rest, after max_contact_s
+    WINDOW = 'window'                  # the time window (max_time_s or max_push_s) ran out
+
+
 @dataclass(frozen=True)
 class HopConfig:
     """Everything one hop simulation needs (SI)."""
@@ -73,6 +85,7 @@ class HopConfig:
     flight_law: TorqueLaw
     contact: GroundContact = GroundContact()
     gravity_mps2: float = 1e-4 * STANDARD_GRAVITY_MPS2
+    slope_rad: float = 0.0                # ground inclination, > 0: descending toward +x (the world frame's)
     deploy: Literal['A', 'B'] = 'A'
     reflected_inertia_kgm2: float = 0.0
     rtol: float = 1e-6
@@ -87,6 +100,7 @@ class HopConfig:
 
     def __post_init__(self) -> None:
         check_positive('gravity', self.gravity_mps2, 'm/s^2')
+        check_range('slope', self.slope_rad, -MAX_SLOPE_RAD, MAX_SLOPE_RAD, 'rad', lo_open=False, hi_open=False)
         if self.deploy not in ('A', 'B'):
             raise ParameterError(f"deploy = {self.deploy!r} is not one of 'A', 'B'")
         check_range('rtol', self.rtol, 1e-13, 1e-3)
@@ -131,26 +145,33 @@ class HopResult:
     bounces: int = 0
     rest_time_s: float = math.nan
     rest_x_m: float = math.nan
+    rest_pitch_rad: float = math.nan      # B's pitch phi_B at rest (the resting face: resting.nearest_face)
+    end_reason: str = ''                  # how the simulation ended (an EndReason value)
     rhs_evals: int = 0
     steps: int = 0
     history: History | None = None
 
     def summary(self) -> dict:
         """The JSON-able fields (no history)."""
-        out = {k: v for k, v in self.__dict__.items() if k != 'history'}
+        out = {k: (v.value if isinstance(v, Enum) else v) for k, v in self.__dict__.items() if k != 'history'}
         return {k: (v if not isinstance(v, float) else (float(v) if math.isfinite(v) else None))
                 for k, v in out.items()}
 
 
 def initial_state(model: TwoBodyModel, deploy: str) -> np.ndarray:
-    """Closed rover resting on the ground in static equilibrium (bottom corners sunk M g/(2k))."""
+    """Closed rover resting on the ground in static equilibrium: the bottom corners sunk
+    M g_z/(2k) and, on a slope, their tangential springs stretched M g_x/(2k) to hold it."""
     g = model.geometry
-    sink = (g.total_mass_kg * model.g) / (2.0 * model.contact.stiffness_n_per_m)
+    k = model.contact.stiffness_n_per_m
+    sink = (g.total_mass_kg * model.g_z) / (2.0 * k)
     y = np.zeros(20)
     if deploy == 'A':   # B on the ground, A on top
         y[0:6] = [0.0, g.height_b_m + 0.5 * g.height_a_m - sink, 0.0, 0.0, 0.5 * g.height_b_m - sink, 0.0]
     else:               # reversed: A on the ground, B on top, both turned by pi
         y[0:6] = [0.0, 0.5 * g.height_a_m - sink, math.pi, 0.0, g.height_a_m + 0.5 * g.height_b_m - sink, math.pi]
+    for i, z in enumerate(model.corner_heights(y)):
+        if z < 0.0:
+            y[12 + i] = g.total_mass_kg * model.g_x / (2.0 * k)
     return y
 
 
@@ -176,7 +197,8 @@ class HopSimulation:
 
     def __init__(self, cfg: HopConfig) -> None:
         self.cfg = cfg
-        self.model = TwoBodyModel(cfg.geometry, cfg.contact, cfg.gravity_mps2, cfg.reflected_inertia_kgm2)
+        self.model = TwoBodyModel(cfg.geometry, cfg.contact, cfg.gravity_mps2, cfg.reflected_inertia_kgm2,
+                                  slope_rad=cfg.slope_rad)
         self.dyn = ContactDynamics(self.model, cfg.push_law, cfg.formulation, cfg.rtol)
         self.phase = HopPhase.PUSH
         self.hist = History() if cfg.record else None
@@ -264,7 +286,8 @@ class HopSimulation:
         self.dyn.set_modes_from_heights(y)
         t, y, reason = self._run(0.0, y, min(cfg.max_push_s, cfg.max_time_s))
         if reason != StopReason.LIFTOFF:
-            return self._result(HopResult(hopped=False))
+            return self._result(HopResult(hopped=False, end_reason=EndReason.NO_LIFTOFF if reason in (
+                StopReason.NO_LIFTOFF, StopReason.STALLED) else EndReason.WINDOW))
         yf = self.dyn.full(y)
         x0, z0, vx, vz = self.model.com(yf)
         out = HopResult(hopped=True, liftoff_time_s=t, vx_mps=self.side * vx, vz_mps=vz,
@@ -272,8 +295,8 @@ class HopSimulation:
                         hop_angle_deg=math.degrees(math.atan2(self.side * vx, vz)),
                         spin_radps=self.side * float(yf[11]), liftoff_x_m=self.side * x0, liftoff_z_m=z0,
                         hinge_at_liftoff_deg=math.degrees(yf[5] - yf[2]))
-        out.ballistic_flight_time_s = 2.0 * vz / self.model.g
-        out.ballistic_range_m = out.vx_mps * out.ballistic_flight_time_s
+        t_b = out.ballistic_flight_time_s = 2.0 * vz / self.model.g_z
+        out.ballistic_range_m = out.vx_mps * t_b + 0.5 * self.side * self.model.g_x * t_b * t_b
         if vz <= 0.0:
             # the last corner left while the centre of mass was moving down: the rover tumbled
             # off an edge rather than hopped
@@ -282,9 +305,11 @@ class HopSimulation:
         t_lift = t
         self.dyn.use_law(cfg.flight_law)
         first = True
+        out.end_reason = EndReason.FIRST_TOUCHDOWN
         while True:
             t, y, touched = self._fly(t, y)
             if not touched:
+                out.end_reason = EndReason.WINDOW
                 break
             if first:
                 xf, _, _, _ = self.model.com(self.dyn.full(y))
@@ -295,14 +320,18 @@ class HopSimulation:
             else:
                 out.bounces += 1
             if not cfg.to_rest or out.bounces >= cfg.max_bounces:
+                out.end_reason = EndReason.FIRST_TOUCHDOWN if not cfg.to_rest else EndReason.MAX_BOUNCES
                 break
             self.phase = HopPhase.CONTACT
             self.contact_start = t
             t, y, reason = self._run(t, y, min(t + cfg.max_contact_s, cfg.max_time_s))
             if reason != StopReason.LIFTOFF:
                 if reason == StopReason.REST:
+                    yf = self.dyn.full(y)
                     out.rest_time_s = t
-                    out.rest_x_m = self.side * self.model.com(self.dyn.full(y))[0]
+                    out.rest_x_m = self.side * self.model.com(yf)[0]
+                    out.rest_pitch_rad = math.remainder(float(yf[5]), 2 * math.pi)
+                out.end_reason = EndReason.REST if reason == StopReason.REST else EndReason.CONTACT_TIME
                 break
         return self._result(out)
 
@@ -349,10 +378,10 @@ def rigid_state(model: TwoBodyModel, y: np.ndarray, dt: float) -> np.ndarray:
     """The DAE state dt later of a rover moving as one rigid body in uniform gravity (no
     contact): parabolic centre of mass, constant spin, hinge frozen, contact springs relaxed."""
     xc, zc, vxc, vzc, ra, rb, omega = _rigid_motion(model, y)
-    g = model.g
+    gx, gz = model.g_x, model.g_z
     ca, sa = math.cos(omega * dt), math.sin(omega * dt)
-    xcn, zcn = xc + vxc * dt, zc + vzc * dt - 0.5 * g * dt * dt
-    vxn, vzn = vxc, vzc - g * dt
+    xcn, zcn = xc + vxc * dt + 0.5 * gx * dt * dt, zc + vzc * dt - 0.5 * gz * dt * dt
+    vxn, vzn = vxc + gx * dt, vzc - gz * dt
     out = y.copy()
     for k, r0 in ((0, ra), (1, rb)):
         r = np.array([ca * r0[0] - sa * r0[1], sa * r0[0] + ca * r0[1]])
@@ -369,7 +398,8 @@ def rigid_state(model: TwoBodyModel, y: np.ndarray, dt: float) -> np.ndarray:
 def rigid_flight(model: TwoBodyModel, t0: float, y: np.ndarray) -> tuple[float, np.ndarray]:
     """Closed-form flight of the rover as one rigid body until a corner touches z = 0.
 
-    Centre of mass: X(t) = X0 + V0 t + g t^2 / 2; spin Omega = L_com / I_com (conserved).
+    Centre of mass: X(t) = X0 + V0 t + g t^2 / 2 (g in the ground's frame); spin Omega = L_com / I_com
+    (conserved).
     Returns the touchdown time and the DAE state there.
     """
     dt = rigid_touchdown_dt(model, y)
@@ -380,7 +410,7 @@ def rigid_touchdown_dt(model: TwoBodyModel, y: np.ndarray, horizon_s: float = ma
     """Time from state y to the first touchdown of the rigid rover (a corner at z = 0) [s];
     inf when none comes within horizon_s (a plant tick asks only about its own interval)."""
     xc, zc, vxc, vzc, ra, rb, omega = _rigid_motion(model, y)
-    g = model.g
+    g = model.g_z                  # the height above the ground plane falls with the normal component
     # corner offsets from the COM at t0, per body
     offsets = []
     for body, c in model.corners:

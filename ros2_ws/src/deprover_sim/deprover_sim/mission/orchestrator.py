@@ -602,8 +602,8 @@ class Mission:
             node = topic.publisher if topic is not None else ev.source
             self.failed_node = node
             if ev.code == EventCode.HINGE_STALL:
-                raise Stop(1, f'hinge stalled: the hinge {node} simulates does not move (reported by {ev.source}: '
-                              f'{ev.text}); commanded SAFE')
+                raise Stop(1, f'hinge stalled: the hinge ({node}\'s hardware) does not move under the push (reported '
+                              f'by {ev.source}, which went SAFE: {ev.text})')
             raise Stop(1, f'lockstep timeout: {node} did not publish {ev.subject} in time '
                           f'(reported by {ev.source}: {ev.text}); commanded SAFE')
 
