@@ -87,8 +87,31 @@ def bench_mission(repeat: int) -> dict:
     return out
 
 
+def bench_campaign(repeat: int) -> dict:
+    """The default campaign (config/campaign.yaml) on a LocalCluster of every core and of one
+    worker process (start-up excluded: samples/s over the samples), and 1000 samples on all cores."""
+    import tempfile
+    from pathlib import Path
+
+    from deprover_sim.campaign import runner
+    from deprover_sim.campaign.spec import load_campaign
+    from deprover_sim.mission.orchestrator import default_mission_file
+    cfg = load_campaign(default_mission_file('campaign.yaml'), samples=60)
+    out = {}
+    for key, workers in (('campaign_samples_per_s', os.cpu_count() or 1), ('campaign_samples_per_s_one_process', 1)):
+        with tempfile.TemporaryDirectory() as tmp:
+            _, figures = runner.run(cfg, Path(tmp), workers=workers, say=lambda s: None)
+        out[key] = figures['samples_per_s']
+    out['campaign_parallel_speedup'] = out['campaign_samples_per_s'] / out['campaign_samples_per_s_one_process']
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.monotonic()
+        runner.run(load_campaign(default_mission_file('campaign.yaml'), samples=1000), Path(tmp), say=lambda s: None)
+        out['campaign_1000_wall_s'] = time.monotonic() - t0
+    return out
+
+
 SECTIONS: dict[str, Callable[[int], dict]] = {'hop': bench_hop, 'thermal': bench_thermal, 'graph': bench_graph,
-                                              'mission': bench_mission}
+                                              'mission': bench_mission, 'campaign': bench_campaign}
 
 LABELS = {
     'hop_wall_s': 'nominal hop, start to first touchdown [s]',
@@ -116,6 +139,10 @@ LABELS = {
     'mission_3h_rtf_composed': '  its real-time factor [x real time]',
     'rerun_identical': 'two runs of a scenario record identical streams',
     'recorder_msgs_per_s': 'bag recorder, none lost [messages/s]',
+    'campaign_samples_per_s': 'campaign (config/campaign.yaml, hops to rest), LocalCluster, all cores [samples/s]',
+    'campaign_samples_per_s_one_process': '  one worker process [samples/s]',
+    'campaign_parallel_speedup': '  all cores vs one (ratio)',
+    'campaign_1000_wall_s': '  1000 samples on all cores, start-up included [s]',
     'mission_rtf': 'default mission through the orchestrator [x real time]',
     'mission_wall_s': '  its wall time, start-up and analysis included [s]',
 }

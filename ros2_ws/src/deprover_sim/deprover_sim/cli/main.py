@@ -183,10 +183,10 @@ def _analyze(args: argparse.Namespace) -> int:
 
 
 def _registrars() -> list[Register]:
-    from deprover_sim.cli import bench, hop_cmds, parameters_cmd, thermal_cmds, traverse_seeds
+    from deprover_sim.cli import bench, campaign_cmd, hop_cmds, parameters_cmd, thermal_cmds, traverse_seeds
     return [hop_cmds.register_hop, hop_cmds.register_sweep, hop_cmds.register_experiment, hop_cmds.register_manoeuvres,
             thermal_cmds.register, bench.register, _register_mission, parameters_cmd.register,
-            traverse_seeds.register]
+            traverse_seeds.register, campaign_cmd.register]
 
 
 def build_parser() -> argparse.ArgumentParser:
