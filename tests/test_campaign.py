@@ -33,8 +33,19 @@ DOC = {'campaign': {'name': 'test', 'seed': 11, 'samples': 20, 'parameters': {
 CFG = parse_campaign(DOC)
 
 
-def _table(out: Path) -> list[dict]:
-    return pq.read_table(out / 'samples.parquet').to_pylist()
+class Table(list):
+    """The rows of samples.parquet; == compares the Arrow tables (NaN equal to NaN)."""
+
+    def __init__(self, table) -> None:
+        super().__init__(table.to_pylist())
+        self.table = table
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, Table) and self.table.equals(other.table)
+
+
+def _table(out: Path) -> Table:
+    return Table(pq.read_table(out / 'samples.parquet'))
 
 
 @pytest.fixture(scope='module')
@@ -59,6 +70,13 @@ def test_every_sample_has_its_own_seed_and_reruns_alone(reference):
         assert 6e-4 <= r['torque_nm'] <= 1.4e-3 and 5e3 <= r['stiffness_n_per_m'] <= 2e4 and r['gravity_g'] == 1e-4
         assert r['lifted_off'] and r['error'] == '' and r['end_reason'] == 'rest'
         assert r['landing_attitude'] in ('UPRIGHT', 'UPSIDE_DOWN', 'HINGE_SIDE', 'FAR_SIDE')
+
+
+def test_a_smaller_rerun_reports_the_first_samples_only(reference, tmp_path):
+    rows, _ = runner.run(CFG, tmp_path, workers=0, say=lambda s: None, stop_after=5)
+    fewer = parse_campaign(DOC, samples=3)
+    rows, figures = runner.run(fewer, tmp_path, workers=0, say=lambda s: None)
+    assert [r['index'] for r in rows] == [0, 1, 2] and rows == reference[:3]
 
 
 def test_a_rerun_of_the_campaign_gives_the_identical_table(reference, tmp_path):

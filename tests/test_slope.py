@@ -55,6 +55,21 @@ def test_the_corners_share_the_load_as_the_rigid_block_statics_say(slope_deg):
     assert math.degrees(math.atan(MU / (1.0 + MU))) == pytest.approx(18.43, abs=0.01)
 
 
+@pytest.mark.parametrize('slope_deg', [15.0, -15.0])
+def test_the_resting_start_on_a_slope_is_an_equilibrium(slope_deg):
+    # the tangential springs are preloaded to hold the weight's downhill share: no acceleration
+    model = TwoBodyModel(RoverParams().geometry(), GroundContact(), G_EARTH, slope_rad=math.radians(slope_deg))
+    dyn = ContactDynamics(model, constant_torque(0.0), 'dae', 1e-6)
+    y = initial_state(model, 'A')
+    dyn.set_modes_from_heights(y)
+    a = model.dae_rhs(0.0, y, dyn.modes, constant_torque(0.0))
+    m_a, m_b = model.ma, model.mb
+    a_com_x = (m_a * a[6] + m_b * a[9]) / (m_a + m_b)
+    assert abs(a_com_x) < 1e-6 * G_EARTH
+    assert y[16] == pytest.approx(RoverParams().mass_kg * model.g_x / (2 * GroundContact().stiffness_n_per_m),
+                                  rel=1e-12) and (y[16] > 0) == (slope_deg > 0)
+
+
 @pytest.mark.parametrize('slope_deg', [0.0, 10.0, 15.0, -15.0])
 def test_below_the_stick_limit_the_rover_stays_put(slope_deg):
     model, dyn, x0, y = _rest_on_slope(slope_deg)

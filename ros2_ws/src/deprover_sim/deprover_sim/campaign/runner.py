@@ -22,7 +22,7 @@ from deprover_sim.campaign.sample import draw, run_sample, schema
 from deprover_sim.campaign.spec import CampaignConfig
 from deprover_sim.errors import UsageError
 
-RETRIES = 3                   # a task whose worker died is run again this many times
+RETRIES = 1                   # a task that raised is run once more (a worker's death: the scheduler's allowed-failures)
 FLUSH_S = 2.0                 # finished samples reach the disk at least this often
 FLUSH_ROWS = 200              # ... or in batches of this many
 CONNECT_TIMEOUT_S = 10.0      # an unreachable --scheduler is named after this long
@@ -45,6 +45,21 @@ def _read_parts(parts: Path) -> list[dict]:
     return rows
 
 
+def _next_part(parts: Path) -> int:
+    """The number after the highest part written (never an existing one)."""
+    numbers = [int(f.stem.split('-')[1]) for f in parts.glob('part-*.parquet') if f.stem.split('-')[1].isdigit()]
+    return max(numbers, default=-1) + 1
+
+
+def finished(cfg: CampaignConfig, out: Path) -> list[dict]:
+    """The rows of this campaign's samples already in `out` (index < samples), read only."""
+    done = {}
+    for row in _read_parts(out / 'parts') if (out / 'parts').is_dir() else []:
+        if row['index'] < cfg.samples:
+            done.setdefault(row['index'], row)
+    return [done[i] for i in sorted(done)]
+
+
 def prepare_output(cfg: CampaignConfig, out: Path) -> list[dict]:
     """Claim `out` for this campaign; the rows already finished there (a rerun), by index."""
     if out.exists() and not out.is_dir():
@@ -53,7 +68,10 @@ def prepare_output(cfg: CampaignConfig, out: Path) -> list[dict]:
     if out.exists() and any(out.iterdir()) and not ident.exists():
         raise UsageError(f'--out {out}: exists, is not empty and holds no campaign (choose another)')
     if ident.exists():
-        held = json.loads(ident.read_text())
+        try:
+            held = json.loads(ident.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError):
+            raise UsageError(f'--out {out}: {ident.name} is damaged (not JSON); choose another --out') from None
         if held.get('fingerprint') != cfg.fingerprint():
             raise UsageError(f'--out {out}: holds another campaign ({held.get("name")!r}, other parameters or seed); '
                              f'choose another --out (nothing there was changed)')
@@ -61,11 +79,11 @@ def prepare_output(cfg: CampaignConfig, out: Path) -> list[dict]:
         (out / 'parts').mkdir(parents=True, exist_ok=True)
     except OSError as err:
         raise UsageError(f'--out {out}: cannot create the folder ({err.strerror})') from None
-    ident.write_text(json.dumps({'fingerprint': cfg.fingerprint(), **cfg.identity()}, indent=2))
-    done = {}
-    for row in _read_parts(out / 'parts'):
-        done.setdefault(row['index'], row)
-    return [done[i] for i in sorted(done)]
+    if not ident.exists():
+        tmp = ident.with_name(ident.name + '.tmp')
+        tmp.write_text(json.dumps({'fingerprint': cfg.fingerprint(), **cfg.identity()}, indent=2))
+        os.replace(tmp, ident)
+    return finished(cfg, out)
 
 
 def connect(scheduler: str | None, workers: int | None):
@@ -115,19 +133,17 @@ def run(cfg: CampaignConfig, out: Path, scheduler: str | None = None, workers: i
         say: Callable[[str], None] = print, stop_after: int | None = None) -> tuple[list[dict], dict]:
     """Every sample of the campaign, resuming from `out`: (rows sorted by index, run figures).
     `stop_after`: return after this many new samples (a test's interruption)."""
-    finished = prepare_output(cfg, out)
-    done = {r['index'] for r in finished}
+    kept = prepare_output(cfg, out)
+    done = {r['index'] for r in kept}
     todo = [i for i in range(cfg.samples) if i not in done]
     figures = {'resumed_samples': len(done), 'computed_samples': 0, 'wall_s': 0.0, 'samples_per_s': None}
-    if len(done) >= cfg.samples:
-        return [r for r in finished if r['index'] < cfg.samples], figures
+    if not todo:
+        return kept, figures
     client, cluster = connect(scheduler, workers)
-    say(f'[campaign] {cfg.name}: {len(todo)} of {cfg.samples} samples to run ({len(done)} already in {out}) on '
-        f'{len(client.scheduler_info()["workers"])} worker(s) at {client.scheduler.address}')
     t0 = time.monotonic()
     rows: list[dict] = []
     pending: list[dict] = []
-    part = len(list((out / 'parts').glob('part-*.parquet')))
+    part = _next_part(out / 'parts')
     last_flush = time.monotonic()
     progress = Progress(cfg.samples, len(done), say)
 
@@ -141,11 +157,18 @@ def run(cfg: CampaignConfig, out: Path, scheduler: str | None = None, workers: i
 
     try:
         from distributed import as_completed
+        n_workers = len(client.scheduler_info().get('workers', {}))
+        say(f'[campaign] {cfg.name}: {len(todo)} of {cfg.samples} samples to run ({len(done)} already in {out}) on '
+            f'{n_workers} worker(s) at {client.scheduler.address}' + (' (none yet: waiting for workers)'
+                                                                       if not n_workers else ''))
         tag = cfg.fingerprint()
-        futures = client.map(run_sample, [draw(cfg, i) for i in todo], key=[f'sample-{tag}-{i}' for i in todo],
-                             retries=RETRIES, pure=False)
+        inputs = {f'sample-{tag}-{i}': draw(cfg, i) for i in todo}
+        futures = client.map(run_sample, list(inputs.values()), key=list(inputs), retries=RETRIES, pure=False)
         for fut in as_completed(futures):
-            row = fut.result()
+            try:
+                row = fut.result()
+            except Exception as err:     # noqa: BLE001  (e.g. its worker died every time: a row saying so)
+                row = _error_row(inputs[fut.key], err)
             rows.append(row)
             pending.append(row)
             progress.step()
@@ -154,16 +177,28 @@ def run(cfg: CampaignConfig, out: Path, scheduler: str | None = None, workers: i
             if stop_after is not None and len(rows) >= stop_after:
                 break
     finally:
-        flush()                     # whatever finished is kept, however the run ends
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        try:
+            flush()                 # whatever finished is kept, however the run ends
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
     wall = time.monotonic() - t0
     figures.update(computed_samples=len(rows), wall_s=wall, samples_per_s=len(rows) / wall if wall > 0 else None)
-    every = {r['index']: r for r in finished}
+    every = {r['index']: r for r in kept}
     for r in rows:
         every.setdefault(r['index'], {k: v for k, v in r.items() if not k.startswith('_')})
     return [every[i] for i in sorted(every) if i < cfg.samples], figures
+
+
+def _error_row(inputs: dict, err: Exception) -> dict:
+    """The row of a sample whose task failed outside the model (no outputs, the error named)."""
+    from deprover_sim.campaign.sample import OUTPUTS
+    row = dict(inputs)
+    row.update({k: None for k in OUTPUTS})
+    row.update(hopped=False, lifted_off=False, escape_exceeded=False, bounces=0, landing_attitude='UNKNOWN',
+               end_reason='', error=f'{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ""}'[:300])
+    return row
 
 
 def write_table(rows: list[dict], out: Path) -> Path:

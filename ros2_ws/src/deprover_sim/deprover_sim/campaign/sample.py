@@ -105,6 +105,8 @@ def run_sample(inputs: dict) -> dict:
             out['landing_attitude'] = 'UPRIGHT' if inputs['deploy'] == 'A' else 'UPSIDE_DOWN'
     except (UsageError, SimulationError) as err:
         out['error'] = str(err).splitlines()[0]
+    except Exception as err:         # noqa: BLE001  (a sample that breaks the model is a row, not the end)
+        out['error'] = f'{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ""}'
     row.update(out)
     row['speed_mps'] = float(row['speed_mps'])
     row['bounces'] = int(row['bounces'])

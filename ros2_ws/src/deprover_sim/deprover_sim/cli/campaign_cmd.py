@@ -54,7 +54,7 @@ def _campaign(args: argparse.Namespace) -> int:
     try:
         rows, figures = runner.run(cfg, out, args.scheduler, args.workers, say)
     except KeyboardInterrupt:
-        kept = len(runner.prepare_output(cfg, out))
+        kept = len(runner.finished(cfg, out))
         say(f'[campaign] interrupted: {kept} of {cfg.samples} samples kept in {out}; rerun the same command to '
             f'continue')
         return 130
@@ -64,7 +64,7 @@ def _campaign(args: argparse.Namespace) -> int:
     summary['plots'] = report.plot(rows, cfg, out / 'plots')
     (out / 'summary.json').write_text(json.dumps(summary, indent=2, default=float))
     lo = summary['speed_mps']
-    say(f'[campaign] {cfg.samples} samples: lifted off {summary["lifted_off_fraction"]:.1%}, escape exceeded '
+    say(f'[campaign] {cfg.samples} samples: lifted off {summary["lifted_off_fraction"] or 0.0:.1%}, escape exceeded '
         f'{summary["escape_exceeded"]}, speed p50 {lo.get("p50", float("nan")) * 1e3:.2f} mm/s; errors '
         f'{summary["errors"]}; table {table}, summary {out / "summary.json"}, plots {out / "plots"}')
     print(json.dumps(summary, indent=2, default=float))
