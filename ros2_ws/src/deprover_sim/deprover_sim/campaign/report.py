@@ -9,10 +9,11 @@ from pathlib import Path
 
 import numpy as np
 
+from deprover_control.enums import RestingAttitude
 from deprover_sim.campaign.spec import PARAMETERS, CampaignConfig
 
 NUMERIC_OUTPUTS = ('speed_mps', 'hop_angle_deg', 'liftoff_time_s', 'flight_time_s', 'distance_m', 'rest_x_m')
-ATTITUDES = ('UPRIGHT', 'UPSIDE_DOWN', 'HINGE_SIDE', 'FAR_SIDE', 'UNKNOWN')
+ATTITUDES = tuple(a.name for a in sorted(RestingAttitude, key=lambda a: (a == RestingAttitude.UNKNOWN, a)))
 
 
 def _column(rows: list[dict], key: str) -> np.ndarray:
@@ -91,8 +92,9 @@ def plot(rows: list[dict], cfg: CampaignConfig, folder: Path) -> list[str]:
     escape = _column(rows, 'escape_speed_mps') * 1e3
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.hist(speed[np.isfinite(speed)], bins=30, color='tab:blue', alpha=0.8, label='lift-off speed')
-    for e in sorted(set(np.round(escape[np.isfinite(escape)], 6)))[:1] + sorted(set(np.round(escape, 6)))[-1:]:
-        ax.axvline(e, color='tab:red', ls='--')
+    if np.isfinite(escape).any():
+        for e in {float(np.nanmin(escape)), float(np.nanmax(escape))}:      # the escape speed's range
+            ax.axvline(e, color='tab:red', ls='--')
     over = sum(1 for r in rows if r['escape_exceeded'])
     ax.set(xlabel='speed [mm/s]', ylabel='samples', title=f'{cfg.name}: hop speed vs escape speed (red; '
                                                          f'{over} of {len(rows)} above)')

@@ -18,7 +18,7 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from deprover_sim.campaign.sample import draw, run_sample, schema
+from deprover_sim.campaign.sample import draw, error_text, no_outputs, run_sample, schema
 from deprover_sim.campaign.spec import CampaignConfig
 from deprover_sim.errors import UsageError
 
@@ -115,10 +115,10 @@ class Progress:
         self.t0 = self.last = time.monotonic()
         self.done = 0
 
-    def step(self, force: bool = False) -> None:
-        self.done += 0 if force else 1
+    def step(self) -> None:
+        self.done += 1
         now = time.monotonic()
-        if not force and now - self.last < self.every_s and self.done + self.already < self.total:
+        if now - self.last < self.every_s and self.done + self.already < self.total:
             return
         self.last = now
         rate = self.done / (now - self.t0) if now > self.t0 else 0.0
@@ -168,7 +168,7 @@ def run(cfg: CampaignConfig, out: Path, scheduler: str | None = None, workers: i
             try:
                 row = fut.result()
             except Exception as err:     # noqa: BLE001  (e.g. its worker died every time: a row saying so)
-                row = _error_row(inputs[fut.key], err)
+                row = no_outputs(inputs[fut.key], error=error_text(err))
             rows.append(row)
             pending.append(row)
             progress.step()
@@ -189,16 +189,6 @@ def run(cfg: CampaignConfig, out: Path, scheduler: str | None = None, workers: i
     for r in rows:
         every.setdefault(r['index'], {k: v for k, v in r.items() if not k.startswith('_')})
     return [every[i] for i in sorted(every) if i < cfg.samples], figures
-
-
-def _error_row(inputs: dict, err: Exception) -> dict:
-    """The row of a sample whose task failed outside the model (no outputs, the error named)."""
-    from deprover_sim.campaign.sample import OUTPUTS
-    row = dict(inputs)
-    row.update({k: None for k in OUTPUTS})
-    row.update(hopped=False, lifted_off=False, escape_exceeded=False, bounces=0, landing_attitude='UNKNOWN',
-               end_reason='', error=f'{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ""}'[:300])
-    return row
 
 
 def write_table(rows: list[dict], out: Path) -> Path:

@@ -40,6 +40,22 @@ def schema():
     return pa.schema(cols)
 
 
+def error_text(err: Exception) -> str:
+    """One line naming a sample's error (its type unless it is a named input or model error)."""
+    first = str(err).splitlines()[0] if str(err) else ''
+    text = first if isinstance(err, (UsageError, SimulationError)) else f'{type(err).__name__}: {first}'
+    return text[:300]
+
+
+def no_outputs(inputs: dict, escape_speed_mps: float = math.nan, error: str = '') -> dict:
+    """The row of a sample before (or without) its hop: the inputs and empty outputs."""
+    row = dict(inputs)
+    row.update({k: math.nan for k in OUTPUTS})
+    row.update(hopped=False, lifted_off=False, bounces=0, landing_attitude=RestingAttitude.UNKNOWN.name,
+               escape_speed_mps=escape_speed_mps, escape_exceeded=False, end_reason='', error=error)
+    return row
+
+
 def sample_seed(campaign_seed: int, index: int) -> int:
     """The 63-bit seed of sample `index` (from SeedSequence(campaign_seed, spawn_key=(index,)))."""
     state = np.random.SeedSequence(campaign_seed, spawn_key=(index,)).generate_state(1, np.uint64)[0]
@@ -78,13 +94,9 @@ def draw(cfg: CampaignConfig, index: int) -> dict:
 def run_sample(inputs: dict) -> dict:
     """One hop from the sample's inputs, simulated to rest: the inputs plus OUTPUTS. A sample
     that cannot be simulated gets its error text (one line) and NaN outputs, never an exception."""
-    row = dict(inputs)
     t0 = time.monotonic()
-    g = inputs['gravity_g'] * STANDARD_GRAVITY_MPS2
-    escape = escape_velocity(g, inputs['body_radius_m'])
-    out = {k: math.nan for k in OUTPUTS}
-    out.update(hopped=False, lifted_off=False, bounces=0, landing_attitude=RestingAttitude.UNKNOWN.name,
-               escape_speed_mps=escape, escape_exceeded=False, end_reason='', error='')
+    escape = escape_velocity(inputs['gravity_g'] * STANDARD_GRAVITY_MPS2, inputs['body_radius_m'])
+    row = no_outputs(inputs, escape)
     try:
         params = RoverParams(torque_nm=inputs['torque_nm'], ratio_h=inputs['ratio_h'], gravity_g=inputs['gravity_g'],
                              deploy=inputs['deploy'], mass_kg=inputs['mass_kg'])
@@ -94,21 +106,17 @@ def run_sample(inputs: dict) -> dict:
         side = 1.0 if inputs['deploy'] == 'A' else -1.0
         # the slope is given toward the hinge side; the simulation's x is the world's
         res = simulate_hop(params.config(contact=contact, slope_rad=side * math.radians(inputs['slope_deg'])))
-        out.update(hopped=bool(res.hopped), lifted_off=bool(res.lifted_off), speed_mps=res.speed_mps,
+        row.update(hopped=bool(res.hopped), lifted_off=bool(res.lifted_off), speed_mps=res.speed_mps,
                    hop_angle_deg=res.hop_angle_deg, liftoff_time_s=res.liftoff_time_s,
                    flight_time_s=res.flight_time_s, distance_m=res.distance_m, rest_x_m=res.rest_x_m,
                    bounces=int(res.bounces), end_reason=str(getattr(res.end_reason, 'value', res.end_reason)),
                    escape_exceeded=bool(res.lifted_off and res.speed_mps >= escape))
         if math.isfinite(res.rest_pitch_rad):
-            out['landing_attitude'] = nearest_face(res.rest_pitch_rad).name
-        elif not res.lifted_off:
-            out['landing_attitude'] = 'UPRIGHT' if inputs['deploy'] == 'A' else 'UPSIDE_DOWN'
-    except (UsageError, SimulationError) as err:
-        out['error'] = str(err).splitlines()[0]
+            row['landing_attitude'] = nearest_face(res.rest_pitch_rad).name
+        elif not res.lifted_off:         # still on the face it started from
+            start = RestingAttitude.UPRIGHT if inputs['deploy'] == 'A' else RestingAttitude.UPSIDE_DOWN
+            row['landing_attitude'] = start.name
     except Exception as err:         # noqa: BLE001  (a sample that breaks the model is a row, not the end)
-        out['error'] = f'{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ""}'
-    row.update(out)
-    row['speed_mps'] = float(row['speed_mps'])
-    row['bounces'] = int(row['bounces'])
+        row['error'] = error_text(err)
     row['_wall_s'] = time.monotonic() - t0       # not part of the table (not deterministic)
     return row
