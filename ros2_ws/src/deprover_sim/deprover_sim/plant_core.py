@@ -34,7 +34,7 @@ from deprover_control.units import NS_PER_S, celsius
 from deprover_sim.errors import ParameterError
 from deprover_sim.hop.contact import ContactMode, GroundContact
 from deprover_sim.hop.geometry import RoverGeometry, uniform_rover
-from deprover_sim.hop.motor import DCMotor
+from deprover_sim.hop.motor import LAW_CONST, LAW_DC_DUTY, LAW_JAM, DCMotor, LawSpec
 from deprover_sim.hop.dynamics import ContactDynamics
 from deprover_sim.hop.multibody import N_CORNERS, TwoBodyModel
 from deprover_sim.hop.simulation import (REST_SPEED_MPS, REST_SPIN_RADPS, SETTLED_RADPS, initial_state, rigid_touchdown_dt,
@@ -200,6 +200,22 @@ class PlantCore:
         reaches it."""
         self.jam_rad = float(self.y[5] - self.y[2])
 
+    def _law(self):
+        """The hinge torque for this tick (duty, enable and jam held) with its spec, so the
+        compiled core evaluates it too (`hop.compiled.law_torque`: the same numbers)."""
+        def law(t: float, theta: float, theta_dot: float) -> float:
+            return self._torque(t, theta, theta_dot)
+        m = self.cfg.motor
+        if self.jam_rad is not None:
+            law.spec = LawSpec(LAW_JAM, (self.model.k_stop, self.model.c_stop, self.jam_rad))
+        elif not self.enable:
+            law.spec = LawSpec(LAW_CONST, (0.0,))
+        elif self.cfg.drive == 'current':
+            law.spec = LawSpec(LAW_CONST, (max(-1.0, min(1.0, self.duty)) * m.output_stall_torque_nm,))
+        else:
+            law.spec = LawSpec(LAW_DC_DUTY, (self.duty,) + m.dc_params())
+        return law
+
     def _torque(self, t: float, theta: float, theta_dot: float) -> float:
         if self.jam_rad is not None:
             return -self.model.k_stop * (theta - self.jam_rad) - self.model.c_stop * theta_dot
@@ -226,6 +242,7 @@ class PlantCore:
         t0, t1 = self.t_s, (self.t_ns + dt_ns) / NS_PER_S
         # (a jammed hinge is rigid: the rest and ballistic paths hold whatever the duty)
         no_torque = not self.enable or self.duty == 0.0 or self.jam_rad is not None
+        self.dyn.use_law(self._law())
         touched = [z < CONTACT_SWITCH_M for z in self.model.corner_heights(self.y)]
         self._thermal_mark(t0, self.y)
         self._imu_mark(t0, self.y)

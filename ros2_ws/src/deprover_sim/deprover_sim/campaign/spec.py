@@ -95,7 +95,9 @@ class CampaignConfig:
 
     def identity(self) -> dict:
         """What makes two campaigns the same (the sample count may grow: a rerun extends it)."""
-        return {'name': self.name, 'seed': self.seed,
+        from deprover_sim.hop.dynamics import PYTHON_CORE
+        # a hop to rest is chaotic: rows are reproducible on one core only (tests/test_compiled_core.py)
+        return {'name': self.name, 'seed': self.seed, 'core': 'python' if PYTHON_CORE else 'compiled',
                 'parameters': {k: self.parameters[k].as_dict() for k in sorted(self.parameters)}}
 
     def fingerprint(self) -> str:

@@ -23,6 +23,35 @@ def _best_of(fn: Callable[[], object], repeat: int) -> tuple[float, object]:
     return best, out
 
 
+_FIRST_HOP = ('import time; t = time.perf_counter(); from deprover_sim.hop.geometry import uniform_rover; '
+              'from deprover_sim.hop.simulation import nominal_config, simulate_hop; '
+              'simulate_hop(nominal_config(uniform_rover(), 1e-3, to_rest=False)); '
+              't1 = time.perf_counter(); simulate_hop(nominal_config(uniform_rover(), 1e-3, to_rest=False)); '
+              'print(t1 - t, time.perf_counter() - t1)')
+
+
+def _first_call() -> dict:
+    """The nominal hop's first call in a fresh process (imports included): with the compiled core
+    loaded from its disk cache, compiled from scratch (an empty cache), and in plain Python
+    (DEPROVER_PYTHON_CORE=1: the second call is the Python core's hop)."""
+    import subprocess
+    import sys
+    import tempfile
+
+    def run(**env: str) -> tuple[float, float]:
+        out = subprocess.run([sys.executable, '-c', _FIRST_HOP], capture_output=True, text=True, check=True,
+                             env={**os.environ, **env})
+        first, second = out.stdout.split()
+        return float(first), float(second)
+    run()                               # the disk cache exists from here on
+    cached, _ = run()
+    with tempfile.TemporaryDirectory() as empty:
+        cold, _ = run(NUMBA_CACHE_DIR=empty)
+    python_first, python_s = run(DEPROVER_PYTHON_CORE='1')
+    return {'hop_first_call_wall_s': cached, 'hop_first_call_compile_wall_s': cold,
+            'hop_first_call_python_wall_s': python_first, 'hop_python_wall_s': python_s}
+
+
 def bench_hop(repeat: int) -> dict:
     from deprover_sim.hop.geometry import uniform_rover
     from deprover_sim.hop.simulation import nominal_config, simulate_hop
@@ -35,7 +64,9 @@ def bench_hop(repeat: int) -> dict:
     sweep_s, _ = _best_of(lambda: torque_sweep(RoverParams(), torques, workers=os.cpu_count(), refine_min=False),
                           max(1, repeat // 2))
     refined_s, _ = _best_of(lambda: torque_sweep(RoverParams(), torques, workers=os.cpu_count()), 1)
+    first = _first_call()
     return {
+        **first, 'hop_python_over_compiled': first['hop_python_wall_s'] / hop_s,
         'hop_wall_s': hop_s, 'hop_rhs_evals': r.rhs_evals, 'hop_steps': r.steps,
         'hop_us_per_rhs_eval': 1e6 * hop_s / r.rhs_evals,
         'hop_to_rest_wall_s': rest_s, 'hop_to_rest_rhs_evals': r_rest.rhs_evals, 'hop_to_rest_bounces': r_rest.bounces,
@@ -114,7 +145,12 @@ SECTIONS: dict[str, Callable[[int], dict]] = {'hop': bench_hop, 'thermal': bench
                                               'mission': bench_mission, 'campaign': bench_campaign}
 
 LABELS = {
-    'hop_wall_s': 'nominal hop, start to first touchdown [s]',
+    'hop_wall_s': 'nominal hop, start to first touchdown, compiled core [s]',
+    'hop_first_call_wall_s': '  first call in a fresh process, imports and cached core load included [s]',
+    'hop_first_call_compile_wall_s': '  the same with an empty cache (numba compiles) [s]',
+    'hop_first_call_python_wall_s': '  the same in plain Python (DEPROVER_PYTHON_CORE=1) [s]',
+    'hop_python_wall_s': '  the nominal hop in plain Python [s]',
+    'hop_python_over_compiled': '  plain Python / compiled (ratio)',
     'hop_rhs_evals': '  right-hand-side evaluations',
     'hop_us_per_rhs_eval': '  wall per evaluation, integrator included [us]',
     'hop_to_rest_wall_s': 'nominal hop to rest, bounces included [s]',

@@ -13,18 +13,22 @@ writes the contact state.
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Callable
 from typing import Literal
 
 import numpy as np
 
+from deprover_sim.hop import compiled
 from deprover_sim.hop.contact import ContactMode
-from deprover_sim.hop.integrator import Stats, StepResult, Tolerances, integrate
+from deprover_sim.hop.integrator import A_MATRIX, E_ROW, Stats, StepResult, Tolerances, integrate
 from deprover_sim.hop.motor import TorqueLaw
 from deprover_sim.hop.multibody import N_CORNERS, ContactModes, TwoBodyModel
 
 Formulation = Literal['dae', 'reduced']
 REVERSED_SLIP_S = 0.01     # a slip moving against its direction this long sticks [s]
+# DEPROVER_PYTHON_CORE=1: every hop in plain Python (the reference the compiled core is held to)
+PYTHON_CORE = os.environ.get('DEPROVER_PYTHON_CORE', '') not in ('', '0')
 ExtraGuards = Callable[[float, np.ndarray, float, float], np.ndarray]
 """(t, y, deepest penetration [m], lowest corner height [m]) -> guard values."""
 
@@ -51,6 +55,28 @@ class ContactDynamics:
                               h_max_s=0.05)
         self.s_slice = slice(8, 16) if formulation == 'reduced' else slice(12, 20)
         self.reversed_since: list[float | None] = [None] * N_CORNERS   # see stick_reversed_slips
+        # the compiled core (hop.compiled), for the DAE: the model as arrays, the modes mirrored
+        self.compiled = compiled if formulation == 'dae' and not PYTHON_CORE else None
+        if self.compiled is not None:
+            self._params = compiled.model_params(model)
+            self._mode = np.zeros(N_CORNERS, dtype=np.int64)
+            self._dir = np.zeros(N_CORNERS)
+            self._spec_cache = (None, None)
+
+    def _mirror(self) -> None:
+        """The compiled core's copy of the contact state (after every change of it)."""
+        if self.compiled is not None:
+            self._mode[:] = self.modes.mode
+            self._dir[:] = self.modes.slip_dir
+
+    def _law_spec(self):
+        """The present torque law as the compiled core takes it, or None (Python only)."""
+        spec = getattr(self.law, 'spec', None) if self.compiled is not None else None
+        if spec is None:
+            return None
+        if self._spec_cache[0] is not spec:
+            self._spec_cache = (spec, (spec.kind, np.array(spec.params)))
+        return self._spec_cache[1]
 
     def use_law(self, law: TorqueLaw) -> None:
         """Drive the hinge with this torque law from now on (the hop study switches push -> flight)."""
@@ -68,22 +94,43 @@ class ContactDynamics:
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
         if self.formulation == 'reduced':
             return self.model.reduced_rhs(t, y, self.modes, self.law)
+        spec = self._law_spec()
+        if spec is not None:
+            self._mirror()
+            return self.compiled.dae_rhs(y, self._mode, self._dir, *self._params, *spec)
         return self.model.dae_rhs(t, y, self.modes, self.law)
+
+    def _stages(self):
+        """The integrator's compiled step (the law read at each step: it may change at an event),
+        or None where the law has no spec."""
+        if self._law_spec() is None:
+            return None
+        atol, rtol = np.broadcast_to(np.asarray(self.tol.atol, dtype=float), (20,)).copy(), self.tol.rtol
+
+        def stages(t: float, y: np.ndarray, h: float, k1: np.ndarray):
+            spec = self._law_spec()
+            return self.compiled.dp_step(t, y, h, k1, A_MATRIX, E_ROW, atol, rtol, self._mode, self._dir,
+                                         *self._params, *spec)
+        return stages
 
     # ---------------------------------------------------------------- contact state
     def set_modes_from_heights(self, y: np.ndarray) -> None:
         """STICK for every corner below the ground, FREE for the others (a new contact)."""
         for i, z in enumerate(self.model.corner_heights(self.full(y))):
             self.modes.mode[i] = ContactMode.STICK if z < 0 else ContactMode.FREE
+        self._mirror()
 
     def release_all(self, y: np.ndarray) -> None:
         """Every corner FREE and its spring relaxed (lift-off); changes y in place."""
         for i in range(N_CORNERS):
             self.modes.mode[i] = ContactMode.FREE
         y[self.s_slice] = 0.0
+        self._mirror()
 
     def corner_guards(self, y: np.ndarray) -> tuple[np.ndarray, float, float]:
         """Stick/slip guard per corner (< 0: switch), deepest penetration and lowest corner [m]."""
+        if self.compiled is not None:          # (the mirror follows every change of the modes)
+            return self.compiled.corner_guards(y, self._mode, self._dir, *self._params)
         yf = self.full(y)
         s = yf[12:20]
         g = np.ones(N_CORNERS)
@@ -115,20 +162,24 @@ class ContactDynamics:
             else:                                             # stick -> slip
                 self.modes.mode[i] = ContactMode.SLIP
                 self.modes.slip_dir[i] = math.copysign(1.0, self.k * y[ss.start + i] + self.c * vx)
+        self._mirror()
 
     def touch_and_leave(self, y: np.ndarray) -> None:
         """After a step: corners that left the ground become FREE (spring relaxed), corners
         that touched become STICK at the touchdown point, or SLIP at once if the tangential
         force sticking would need lies outside the friction cone; changes y in place."""
         ss = self.s_slice
-        touched = False
+        touched = changed = False
         for i, z in enumerate(self.model.corner_heights(self.full(y))):
             if z >= 0.0 and self.modes.mode[i] != ContactMode.FREE:
                 self.modes.mode[i] = ContactMode.FREE
                 y[ss.start + i] = 0.0
+                changed = True
             elif z < 0.0 and self.modes.mode[i] == ContactMode.FREE:
                 self.modes.mode[i] = ContactMode.STICK
-                touched = True
+                touched = changed = True
+        if changed:
+            self._mirror()
         if touched:
             self.slip_outside_cone(y)
 
@@ -189,5 +240,7 @@ class ContactDynamics:
             return on_step(t, y) if on_step is not None else None
 
         y0 = np.array(y0, dtype=float)
+        self._mirror()                  # (the caller may have set modes by hand)
         self.slip_outside_cone(y0)
-        return integrate(self.rhs, t0, y0, t_end, self.tol, guards, on_event, step, h0=h0, stats=self.stats)
+        return integrate(self.rhs, t0, y0, t_end, self.tol, guards, on_event, step, h0=h0, stats=self.stats,
+                         stages=self._stages())

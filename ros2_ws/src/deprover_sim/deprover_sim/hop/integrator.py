@@ -29,8 +29,12 @@ _B5 = (35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0)
 _E = (71 / 57600, 0.0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40)  # b5 - b4
 _A_ROWS = [np.array(row) for row in _A]
 _E_ROW = np.array(_E)
+A_MATRIX = np.array([list(row) + [0.0] * (7 - len(row)) for row in _A])   # the tableau, square (compiled stages)
+E_ROW = _E_ROW
 
 Rhs = Callable[[float, np.ndarray], np.ndarray]
+Stages = Callable[[float, np.ndarray, float, np.ndarray], tuple[np.ndarray, np.ndarray, float]]
+"""(t, y, h, k1) -> (the 5th-order solution at t + h, its slope k7, the RMS error norm)."""
 Guards = Callable[[float, np.ndarray], np.ndarray]
 
 
@@ -68,21 +72,34 @@ def integrate(rhs: Rhs, t0: float, y0: np.ndarray, t_end: float, tol: Tolerances
               guards: Guards | None = None,
               on_event: Callable[[float, np.ndarray, np.ndarray], tuple[str | None, np.ndarray]] | None = None,
               on_step: Callable[[float, np.ndarray], str | None] | None = None,
-              h0: float | None = None, stats: Stats | None = None) -> StepResult:
+              h0: float | None = None, stats: Stats | None = None, stages: Stages | None = None) -> StepResult:
     """Integrate dy/dt = rhs(t, y) from t0 to t_end.
 
     on_event(t, y, triggered_mask) -> (stop_reason or None, y') is called when guards cross;
     it may modify discrete state captured by `rhs` and return a changed y (resets).
     on_step(t, y) -> stop_reason or None is called after every accepted step; it may change, in
     place, state components whose derivative does not depend on them (FSAL stays valid).
+    stages: the six stages of a step and its error norm, compiled (`compiled.dp_step`); by
+    default computed here with `rhs`.
     """
     stats = stats or Stats()
     t, y = float(t0), np.array(y0, dtype=float)
     h = h0 if h0 is not None else min(tol.h_max_s, 1e-4)
     k1 = rhs(t, y)
     n = y.size
-    ks = np.empty((7, n))
     stats.rhs_evals += 1
+    if stages is None:
+        ks = np.empty((7, n))
+
+        def stages(t: float, y: np.ndarray, h: float, k1: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+            ks[0] = k1
+            for i in range(1, 7):
+                yi = y + h * (_A_ROWS[i] @ ks[:i])
+                ks[i] = rhs(t + _C[i] * h, yi)
+            err = h * (_E_ROW @ ks)
+            r = err / (tol.atol + tol.rtol * np.maximum(np.abs(y), np.abs(yi)))
+            return yi, ks[6].copy(), math.sqrt(float(r @ r) / n)  # stage 7 at the 5th-order solution (FSAL)
+
     g0 = guards(t, y) if guards is not None else None
     retries = 0
     while t < t_end:
@@ -92,16 +109,8 @@ def integrate(rhs: Rhs, t0: float, y0: np.ndarray, t_end: float, tol: Tolerances
         h = t_end - t if to_end else h_full
         if h < tol.h_min_s:
             raise SimulationError(f'step size collapsed to {h:.3g} s at t = {t:.6g} s')
-        ks[0] = k1
-        for i in range(1, 7):
-            yi = y + h * (_A_ROWS[i] @ ks[:i])
-            ks[i] = rhs(t + _C[i] * h, yi)
+        y_new, k7, en = stages(t, y, h, k1)
         stats.rhs_evals += 6
-        y_new = yi  # stage 7 is evaluated at the 5th-order solution (FSAL)
-        err = h * (_E_ROW @ ks)
-        scale = tol.atol + tol.rtol * np.maximum(np.abs(y), np.abs(y_new))
-        r = err / scale
-        en = math.sqrt(float(r @ r) / n)
         if not np.isfinite(en):
             raise SimulationError(f'non-finite state at t = {t:.6g} s (step {h:.3g} s)')
         if en > 1.0:
@@ -124,7 +133,7 @@ def integrate(rhs: Rhs, t0: float, y0: np.ndarray, t_end: float, tol: Tolerances
         stats.steps += 1
         t = t_end if to_end else t + h
         y = y_new
-        k1 = ks[6].copy()
+        k1 = k7
         if on_step is not None:
             stop = on_step(t, y)  # may reset state components whose derivative is 0
             if stop is not None:

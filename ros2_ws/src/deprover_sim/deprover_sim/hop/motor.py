@@ -21,8 +21,24 @@ from deprover_control.motor_control import RPM_TO_RADPS, MotorModel
 from deprover_sim.hop.geometry import check_positive, check_range
 
 TorqueLaw = Callable[[float, float, float], float]
-"""tau = law(t_s, theta_rad, theta_dot_radps) [N m]."""
+"""tau = law(t_s, theta_rad, theta_dot_radps) [N m]. A law the compiled core can evaluate too
+carries a `spec` attribute (LawSpec)."""
 
+
+@dataclass(frozen=True)
+class LawSpec:
+    """A torque law as data for the compiled core (`compiled.law_torque`): kind and parameters."""
+
+    kind: int
+    params: tuple[float, ...]
+
+
+def _with_spec(law: TorqueLaw, kind: int, *params: float) -> TorqueLaw:
+    law.spec = LawSpec(kind, tuple(float(v) for v in params))
+    return law
+
+# torque law kinds of LawSpec (the compiled core's `law_torque` reads the same numbers)
+LAW_CONST, LAW_PD, LAW_SERVO_MOTOR, LAW_DC_DUTY, LAW_JAM = range(5)
 _DATA_SHEET = MotorModel()         # Table 3, as the motor driver knows it (one definition)
 
 
@@ -71,6 +87,11 @@ class DCMotor:
         """Hinge torque at full duty and zero speed [N m]."""
         return self.gear_efficiency * self.gear_ratio * self.torque_constant_nm_per_a * self.voltage_v / self.resistance_ohm
 
+    def dc_params(self) -> tuple[float, ...]:
+        """k_t, N, V, R, eta, back_emf (1/0): the motor as the compiled core's laws take it."""
+        return (self.torque_constant_nm_per_a, self.gear_ratio, self.voltage_v, self.resistance_ohm,
+                self.gear_efficiency, 1.0 if self.back_emf else 0.0)
+
     def hinge_torque(self, duty: float, hinge_rate_radps: float) -> float:
         """Output torque for PWM duty in [-1, 1] at the given hinge rate [N m]."""
         duty = min(1.0, max(-1.0, duty))
@@ -97,7 +118,7 @@ class AngleServo:
 
 def constant_torque(torque_nm: float) -> TorqueLaw:
     """Section 4.2 push-off: a constant hinge torque."""
-    return lambda t, theta, theta_dot: torque_nm
+    return _with_spec(lambda t, theta, theta_dot: torque_nm, LAW_CONST, torque_nm)
 
 
 def pd_to_angle(target_rad: float, kp_nm_per_rad: float, kd_nms_per_rad: float, limit_nm: float) -> TorqueLaw:
@@ -105,11 +126,11 @@ def pd_to_angle(target_rad: float, kp_nm_per_rad: float, kd_nms_per_rad: float, 
     def law(t: float, theta: float, theta_dot: float) -> float:
         tau = kp_nm_per_rad * (target_rad - theta) - kd_nms_per_rad * theta_dot
         return min(limit_nm, max(-limit_nm, tau))
-    return law
+    return _with_spec(law, LAW_PD, target_rad, kp_nm_per_rad, kd_nms_per_rad, limit_nm)
 
 
 def servo_motor_law(motor: DCMotor, servo: AngleServo, target_rad: float) -> TorqueLaw:
     """The prototype: angle servo -> PWM duty -> DC motor torque."""
     def law(t: float, theta: float, theta_dot: float) -> float:
         return motor.hinge_torque(servo.duty(target_rad, theta, theta_dot), theta_dot)
-    return law
+    return _with_spec(law, LAW_SERVO_MOTOR, target_rad, servo.kp_per_rad, servo.kd_s_per_rad, *motor.dc_params())
