@@ -126,8 +126,17 @@ MUTANTS: tuple[Mutant, ...] = (
            k(HOP_REF, expr='reference_value'), 'moment of the friction force with the wrong sign'),
     # ---------------------------------------------------------------- hop: integrator
     Mutant('integrator_error_norm', SIM + 'hop/integrator.py',
-           'en = math.sqrt(float(r @ r) / n)', 'en = math.sqrt(float(r @ r)) / n',
+           'return yi, ks[6].copy(), math.sqrt(float(r @ r) / n)', 'return yi, ks[6].copy(), math.sqrt(float(r @ r)) / n',
            k(HOP_REF, expr='integrator_global_error or reference_value'), 'RMS norm divided by n, not sqrt(n)'),
+    Mutant('compiled_slip_force_static', SIM + 'hop/compiled.py',
+           'fx = -slip_dir[i] * p[MUD] * fz', 'fx = -slip_dir[i] * p[MU] * fz', ('tests/test_compiled_core.py',),
+           'the compiled core slides with the static coefficient'),
+    Mutant('compiled_stop_pulls', SIM + 'hop/compiled.py',
+           '        if stop > 0.0:\n            tin += stop', '        tin += stop', ('tests/test_compiled_core.py',),
+           'the compiled closed stop pulls the lid'),
+    Mutant('compiled_guard_ignores_damping', SIM + 'hop/compiled.py',
+           'g[i] = p[MU] * fz - abs(k * y[12 + i] + c * vx)', 'g[i] = p[MU] * fz - abs(k * y[12 + i])',
+           ('tests/test_compiled_core.py',), 'the compiled stick guard drops the damping term'),
     Mutant('integrator_rejection_grows_step', SIM + 'hop/integrator.py',
            'h *= max(0.2, 0.9 * en ** -0.2)', 'h *= max(0.2, 0.9 * en ** 0.2)',
            k(HOP_REF, expr='integrator or nominal'), 'a rejected step is retried longer'),
@@ -361,10 +370,13 @@ def module_of(m: Mutant) -> str:
     raise ValueError(m.file)
 
 
-def env_for(tmp: Path) -> dict[str, str]:
+def env_for(tmp: Path, python_core: bool = True) -> dict[str, str]:
     env = dict(os.environ)
     env['PYTHONPATH'] = str(tmp) + (os.pathsep + env['PYTHONPATH'] if env.get('PYTHONPATH') else '')
     env['PYTHONDONTWRITEBYTECODE'] = '1'     # never leave bytecode of a mutant behind
+    # the hops run in the Python core, whose mutants these are (tests/test_compiled_core.py holds the
+    # compiled core to it); a mutant of the compiled core runs with it
+    env['DEPROVER_PYTHON_CORE'] = '1' if python_core else '0'
     return env
 
 
@@ -382,11 +394,11 @@ def verify_shadowing(tmp: Path, module: str) -> str | None:
     return f'imported from outside the copy: {bad}' if bad else None
 
 
-def run_pytest(tmp: Path, args: tuple[str, ...], timeout_s: float) -> tuple[str, float, str]:
+def run_pytest(tmp: Path, args: tuple[str, ...], timeout_s: float, python_core: bool = True) -> tuple[str, float, str]:
     """(outcome, seconds, detail) with outcome 'passed', 'failed', 'timeout', 'no-tests'."""
     cmd = [sys.executable, '-m', 'pytest', '-x', '-q', '-rfE', '-p', 'no:cacheprovider', '--no-header', *args]
     t0 = time.monotonic()
-    proc = subprocess.Popen(cmd, cwd=REPO, env=env_for(tmp), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+    proc = subprocess.Popen(cmd, cwd=REPO, env=env_for(tmp, python_core), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             text=True, start_new_session=True)
     try:
         out, _ = proc.communicate(timeout=timeout_s)
@@ -468,7 +480,7 @@ def main(argv: list[str] | None = None) -> int:
                 if why and not why.startswith('import failed'):
                     rec.update(result='error', seconds=0.0, detail=f'shadowing: {why}')
                 else:
-                    outcome, dt, detail = run_pytest(tmp, m.tests, a.timeout)
+                    outcome, dt, detail = run_pytest(tmp, m.tests, a.timeout, not m.file.endswith('compiled.py'))
                     result = {'failed': 'killed', 'passed': 'survived'}.get(outcome, outcome)
                     rec.update(result=result, seconds=round(dt, 1), detail=detail)
             finally:

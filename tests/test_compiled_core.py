@@ -25,10 +25,12 @@ LAWS = {'constant': constant_torque(1e-3), 'pd': pd_to_angle(math.pi, 2e-3, 1e-3
 def _random_states(model: TwoBodyModel, n: int, rng: np.random.Generator):
     """States around the resting rover (corners in and out of the ground), with random modes."""
     base = initial_state(model, 'A')
-    for _ in range(n):
+    for k in range(n):
         y = base.copy()
         y[0:6] += rng.normal(0.0, [3e-3, 3e-3, 0.3, 3e-3, 3e-3, 0.3])
         y[6:12] = rng.normal(0.0, 0.05, 6)
+        if k % 4 == 0:       # the lid just inside its closed stop, opening: the stop's damping would pull
+            y[5], y[11] = y[2] - rng.uniform(0.0, 1e-4), y[8] + rng.uniform(0.0, 1.0)
         y[12:20] = rng.normal(0.0, 1e-4, 8)
         modes = [ContactMode(int(m)) for m in rng.integers(0, 3, 8)]
         dirs = [float(d) for d in rng.choice([-1.0, 1.0], 8)]
@@ -44,7 +46,6 @@ def test_the_compiled_rhs_and_guards_are_the_python_ones(law, slope_deg):
     for y, modes, dirs in _random_states(model, 200, np.random.default_rng(3)):
         for dyn in (fast, plain):
             dyn.modes.mode[:], dyn.modes.slip_dir[:] = modes, dirs
-        fast._mirror()
         a, b = fast.rhs(0.0, y), plain.rhs(0.0, y)
         assert np.allclose(a, b, rtol=1e-12, atol=1e-14 * np.abs(b).max()), law
         (ga, pa, za), (gb, pb, zb) = fast.corner_guards(y), plain.corner_guards(y)
@@ -66,6 +67,37 @@ def test_a_hop_through_the_compiled_core_is_the_python_hop(params, monkeypatch):
     assert fast.rhs_evals == pytest.approx(plain.rhs_evals, rel=0.01)     # a step rejected more or less
 
 
+def _plant_laws():
+    """The plant's per-tick laws (each from its own plant: a law reads the plant's duty, enable
+    and jam, which hold for the tick): current and voltage drive, disabled, jammed."""
+    from deprover_control.motor_control import MotorModel
+    from deprover_control.rover import RoverDescription
+    from deprover_sim.plant_core import PlantCore, PlantParams
+
+    def law(drive: str, enable: bool = True, jam: float | None = None):
+        core = PlantCore(PlantParams().plant_config(RoverDescription(), MotorModel(drive=drive)))
+        core.duty, core.enable, core.jam_rad = 0.37, enable, jam
+        return core._law()
+    return {'plant current': law('current'), 'plant voltage': law('voltage'), 'plant off': law('voltage', False),
+            'plant jammed': law('current', jam=0.2)}
+
+
+@pytest.mark.parametrize('name, law', list({**LAWS, **_plant_laws()}.items()), ids=lambda v: v if isinstance(v, str) else '')
+def test_every_law_spec_gives_the_python_law(name, law):
+    rng = np.random.default_rng(5)
+    for _ in range(100):
+        t, theta, thd = rng.uniform(0, 100), rng.uniform(-1, 4), rng.normal(0, 2)
+        got = compiled.law_torque(law.spec.kind, np.array(law.spec.params), theta, thd)
+        assert got == pytest.approx(law(t, theta, thd), rel=1e-13, abs=1e-18), name
+
+
+def test_a_law_spec_with_the_wrong_parameter_count_is_refused():
+    from deprover_sim.hop.motor import LAW_PD, LawSpec
+    with pytest.raises(ValueError, match='expected 4 parameters'):
+        LawSpec(LAW_PD, (1.0, 2.0))
+
+
+@pytest.mark.skipif(dynamics_module.PYTHON_CORE, reason='DEPROVER_PYTHON_CORE=1: no compiled core')
 def test_the_compiled_core_runs_only_where_the_law_has_a_spec():
     model = TwoBodyModel(RoverParams().geometry(), GroundContact(), 9.80665e-4)
     assert ContactDynamics(model, LAWS['pd'])._stages() is not None

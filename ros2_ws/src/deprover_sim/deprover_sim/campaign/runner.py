@@ -73,7 +73,8 @@ def prepare_output(cfg: CampaignConfig, out: Path) -> list[dict]:
         except (json.JSONDecodeError, UnicodeDecodeError):
             raise UsageError(f'--out {out}: {ident.name} is damaged (not JSON); choose another --out') from None
         if held.get('fingerprint') != cfg.fingerprint():
-            raise UsageError(f'--out {out}: holds another campaign ({held.get("name")!r}, other parameters or seed); '
+            raise UsageError(f'--out {out}: holds another campaign ({held.get("name")!r}: other parameters, seed '
+                             f'or hop core, {held.get("core", "python")!r}); '
                              f'choose another --out (nothing there was changed)')
     try:
         (out / 'parts').mkdir(parents=True, exist_ok=True)

@@ -16,10 +16,14 @@ import math
 import numpy as np
 from numba import njit
 
-from deprover_sim.hop.motor import LAW_CONST as CONST
-from deprover_sim.hop.motor import LAW_JAM as JAM
-from deprover_sim.hop.motor import LAW_PD as PD
-from deprover_sim.hop.motor import LAW_SERVO_MOTOR as SERVO_MOTOR
+from deprover_sim.hop import motor
+
+# torque law kinds, as literals: numba bakes globals into its cache, which only this file's
+# changes invalidate, so motor's numbering is checked against them here
+CONST, PD, SERVO_MOTOR, DC_DUTY, JAM = 0, 1, 2, 3, 4
+if (CONST, PD, SERVO_MOTOR, DC_DUTY, JAM) != (motor.LAW_CONST, motor.LAW_PD, motor.LAW_SERVO_MOTOR,
+                                              motor.LAW_DC_DUTY, motor.LAW_JAM):
+    raise ImportError('hop.compiled: the torque law kinds differ from hop.motor LAW_* (update both)')
 
 # P indices
 MA, MB, WA, WAB, WB, SAX, SAZ, SBX, SBZ, GX, GZ, ALPHA, BETA, KSTOP, CSTOP, K, C, MU, MUD = range(19)
@@ -50,9 +54,11 @@ def law_torque(kind: int, lp: np.ndarray, theta: float, thd: float) -> float:
     if kind == SERVO_MOTOR:      # target, kp, kd, then the motor as DC_DUTY's lp[1:]
         duty = min(1.0, max(-1.0, lp[1] * (lp[0] - theta) - lp[2] * thd))
         off = 2
-    else:                        # DC_DUTY: duty, kt, N, V, R, eta, back_emf
+    elif kind == DC_DUTY:        # duty, kt, N, V, R, eta, back_emf
         duty = lp[0]
         off = 0
+    else:
+        return math.nan          # (LawSpec refuses other kinds)
     duty = min(1.0, max(-1.0, duty))
     kt, n, v, r, eta = lp[off + 1], lp[off + 2], lp[off + 3], lp[off + 4], lp[off + 5]
     emf = kt * n * thd if lp[off + 6] != 0.0 else 0.0

@@ -19,9 +19,8 @@ from typing import Literal
 
 import numpy as np
 
-from deprover_sim.hop import compiled
 from deprover_sim.hop.contact import ContactMode
-from deprover_sim.hop.integrator import A_MATRIX, E_ROW, Stats, StepResult, Tolerances, integrate
+from deprover_sim.hop.integrator import A_MATRIX, E_ROW, Stats, StepResult, Tolerances, integrate, python_stages
 from deprover_sim.hop.motor import TorqueLaw
 from deprover_sim.hop.multibody import N_CORNERS, ContactModes, TwoBodyModel
 
@@ -29,6 +28,12 @@ Formulation = Literal['dae', 'reduced']
 REVERSED_SLIP_S = 0.01     # a slip moving against its direction this long sticks [s]
 # DEPROVER_PYTHON_CORE=1: every hop in plain Python (the reference the compiled core is held to)
 PYTHON_CORE = os.environ.get('DEPROVER_PYTHON_CORE', '') not in ('', '0')
+try:
+    from deprover_sim.hop import compiled
+except (ImportError, RuntimeError) as _err:      # no numba, or no writable cache: the Python core
+    import warnings
+    warnings.warn(f'deprover: the compiled hop core is not available ({_err}); hops run in plain Python')
+    compiled = None
 ExtraGuards = Callable[[float, np.ndarray, float, float], np.ndarray]
 """(t, y, deepest penetration [m], lowest corner height [m]) -> guard values."""
 
@@ -56,7 +61,7 @@ class ContactDynamics:
         self.s_slice = slice(8, 16) if formulation == 'reduced' else slice(12, 20)
         self.reversed_since: list[float | None] = [None] * N_CORNERS   # see stick_reversed_slips
         # the compiled core (hop.compiled), for the DAE: the model as arrays, the modes mirrored
-        self.compiled = compiled if formulation == 'dae' and not PYTHON_CORE else None
+        self.compiled = compiled if formulation == 'dae' and not PYTHON_CORE and compiled is not None else None
         if self.compiled is not None:
             self._params = compiled.model_params(model)
             self._mode = np.zeros(N_CORNERS, dtype=np.int64)
@@ -64,7 +69,7 @@ class ContactDynamics:
             self._spec_cache = (None, None)
 
     def _mirror(self) -> None:
-        """The compiled core's copy of the contact state (after every change of it)."""
+        """The compiled core's copy of the contact state (taken at every compiled read)."""
         if self.compiled is not None:
             self._mode[:] = self.modes.mode
             self._dir[:] = self.modes.slip_dir
@@ -106,9 +111,13 @@ class ContactDynamics:
         if self._law_spec() is None:
             return None
         atol, rtol = np.broadcast_to(np.asarray(self.tol.atol, dtype=float), (20,)).copy(), self.tol.rtol
+        in_python = python_stages(self.rhs, self.tol, 20)
 
         def stages(t: float, y: np.ndarray, h: float, k1: np.ndarray):
             spec = self._law_spec()
+            if spec is None:                    # a law without a spec took over (use_law at an event)
+                return in_python(t, y, h, k1)
+            self._mirror()
             return self.compiled.dp_step(t, y, h, k1, A_MATRIX, E_ROW, atol, rtol, self._mode, self._dir,
                                          *self._params, *spec)
         return stages
@@ -118,18 +127,17 @@ class ContactDynamics:
         """STICK for every corner below the ground, FREE for the others (a new contact)."""
         for i, z in enumerate(self.model.corner_heights(self.full(y))):
             self.modes.mode[i] = ContactMode.STICK if z < 0 else ContactMode.FREE
-        self._mirror()
 
     def release_all(self, y: np.ndarray) -> None:
         """Every corner FREE and its spring relaxed (lift-off); changes y in place."""
         for i in range(N_CORNERS):
             self.modes.mode[i] = ContactMode.FREE
         y[self.s_slice] = 0.0
-        self._mirror()
 
     def corner_guards(self, y: np.ndarray) -> tuple[np.ndarray, float, float]:
         """Stick/slip guard per corner (< 0: switch), deepest penetration and lowest corner [m]."""
-        if self.compiled is not None:          # (the mirror follows every change of the modes)
+        if self.compiled is not None:
+            self._mirror()
             return self.compiled.corner_guards(y, self._mode, self._dir, *self._params)
         yf = self.full(y)
         s = yf[12:20]
@@ -162,24 +170,20 @@ class ContactDynamics:
             else:                                             # stick -> slip
                 self.modes.mode[i] = ContactMode.SLIP
                 self.modes.slip_dir[i] = math.copysign(1.0, self.k * y[ss.start + i] + self.c * vx)
-        self._mirror()
 
     def touch_and_leave(self, y: np.ndarray) -> None:
         """After a step: corners that left the ground become FREE (spring relaxed), corners
         that touched become STICK at the touchdown point, or SLIP at once if the tangential
         force sticking would need lies outside the friction cone; changes y in place."""
         ss = self.s_slice
-        touched = changed = False
+        touched = False
         for i, z in enumerate(self.model.corner_heights(self.full(y))):
             if z >= 0.0 and self.modes.mode[i] != ContactMode.FREE:
                 self.modes.mode[i] = ContactMode.FREE
                 y[ss.start + i] = 0.0
-                changed = True
             elif z < 0.0 and self.modes.mode[i] == ContactMode.FREE:
                 self.modes.mode[i] = ContactMode.STICK
-                touched = changed = True
-        if changed:
-            self._mirror()
+                touched = True
         if touched:
             self.slip_outside_cone(y)
 
@@ -240,7 +244,6 @@ class ContactDynamics:
             return on_step(t, y) if on_step is not None else None
 
         y0 = np.array(y0, dtype=float)
-        self._mirror()                  # (the caller may have set modes by hand)
         self.slip_outside_cone(y0)
         return integrate(self.rhs, t0, y0, t_end, self.tol, guards, on_event, step, h0=h0, stats=self.stats,
                          stages=self._stages())

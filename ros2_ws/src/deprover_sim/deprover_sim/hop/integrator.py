@@ -68,6 +68,21 @@ class StepResult:
     h_next_s: float = math.nan  # the step the error control proposes next (before clipping to t_end)
 
 
+def python_stages(rhs: Rhs, tol: Tolerances, n: int) -> Stages:
+    """The six stages of a step and its RMS error norm, in Python with `rhs`."""
+    ks = np.empty((7, n))
+
+    def stages(t: float, y: np.ndarray, h: float, k1: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+        ks[0] = k1
+        for i in range(1, 7):
+            yi = y + h * (_A_ROWS[i] @ ks[:i])
+            ks[i] = rhs(t + _C[i] * h, yi)
+        err = h * (_E_ROW @ ks)
+        r = err / (tol.atol + tol.rtol * np.maximum(np.abs(y), np.abs(yi)))
+        return yi, ks[6].copy(), math.sqrt(float(r @ r) / n)  # stage 7 at the 5th-order solution (FSAL)
+    return stages
+
+
 def integrate(rhs: Rhs, t0: float, y0: np.ndarray, t_end: float, tol: Tolerances,
               guards: Guards | None = None,
               on_event: Callable[[float, np.ndarray, np.ndarray], tuple[str | None, np.ndarray]] | None = None,
@@ -88,17 +103,7 @@ def integrate(rhs: Rhs, t0: float, y0: np.ndarray, t_end: float, tol: Tolerances
     k1 = rhs(t, y)
     n = y.size
     stats.rhs_evals += 1
-    if stages is None:
-        ks = np.empty((7, n))
-
-        def stages(t: float, y: np.ndarray, h: float, k1: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
-            ks[0] = k1
-            for i in range(1, 7):
-                yi = y + h * (_A_ROWS[i] @ ks[:i])
-                ks[i] = rhs(t + _C[i] * h, yi)
-            err = h * (_E_ROW @ ks)
-            r = err / (tol.atol + tol.rtol * np.maximum(np.abs(y), np.abs(yi)))
-            return yi, ks[6].copy(), math.sqrt(float(r @ r) / n)  # stage 7 at the 5th-order solution (FSAL)
+    stages = stages or python_stages(rhs, tol, n)
 
     g0 = guards(t, y) if guards is not None else None
     retries = 0

@@ -27,10 +27,16 @@ carries a `spec` attribute (LawSpec)."""
 
 @dataclass(frozen=True)
 class LawSpec:
-    """A torque law as data for the compiled core (`compiled.law_torque`): kind and parameters."""
+    """A torque law as data for the compiled core (`compiled.law_torque`): kind and parameters.
+    A law with a spec does not depend on t (the compiled core does not pass it)."""
 
     kind: int
     params: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        if len(self.params) != LAW_PARAMS.get(self.kind, -1):
+            raise ValueError(f'LawSpec kind {self.kind}: expected {LAW_PARAMS.get(self.kind)} parameters, '
+                             f'got {len(self.params)}')
 
 
 def _with_spec(law: TorqueLaw, kind: int, *params: float) -> TorqueLaw:
@@ -39,6 +45,7 @@ def _with_spec(law: TorqueLaw, kind: int, *params: float) -> TorqueLaw:
 
 # torque law kinds of LawSpec (the compiled core's `law_torque` reads the same numbers)
 LAW_CONST, LAW_PD, LAW_SERVO_MOTOR, LAW_DC_DUTY, LAW_JAM = range(5)
+LAW_PARAMS = {LAW_CONST: 1, LAW_PD: 4, LAW_SERVO_MOTOR: 9, LAW_DC_DUTY: 7, LAW_JAM: 3}   # parameters per kind
 _DATA_SHEET = MotorModel()         # Table 3, as the motor driver knows it (one definition)
 
 
