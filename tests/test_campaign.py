@@ -177,3 +177,54 @@ def test_bad_input_on_the_command_line_is_one_line_and_loses_nothing(reference, 
         run = subprocess.run(args, capture_output=True, text=True, timeout=120)
         assert run.returncode == 2 and text in run.stderr and len(run.stderr.strip().splitlines()) == 1, run.stderr
     assert {p.name: p.read_bytes() for p in (out / 'parts').iterdir()} == before
+
+
+def _interrupted_cli(tmp_path: Path, act):
+    """The CLI campaign (40 samples, LocalCluster of 2 workers) acted on by `act(proc)` once its
+    first part is on disk: (out, the process, the uninterrupted table, the config)."""
+    doc = json.loads(json.dumps(DOC))
+    doc['campaign']['samples'] = 40
+    config = tmp_path / 'campaign.yaml'
+    config.write_text(yaml.safe_dump(doc))
+    out = tmp_path / 'out'
+    proc = subprocess.Popen([CLI, 'campaign', '--config', str(config), '--out', str(out), '--workers', '2'],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while not list((out / 'parts').glob('part-*.parquet')) and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    act(proc)
+    proc.communicate(timeout=300)
+    ref_out = tmp_path / 'ref'
+    rows, _ = runner.run(parse_campaign(doc), ref_out, workers=0, say=lambda s: None)
+    runner.write_table(rows, ref_out)
+    return out, proc, _table(ref_out), config
+
+
+def test_ctrl_c_keeps_what_finished_and_the_rerun_ends_with_the_same_table(tmp_path):
+    out, proc, reference, config = _interrupted_cli(tmp_path, lambda p: p.send_signal(signal.SIGINT))
+    assert proc.returncode == 130
+    kept = len(runner.finished(parse_campaign(yaml.safe_load(config.read_text())), out))
+    assert 0 < kept < 40
+    run = subprocess.run([CLI, 'campaign', '--config', str(config), '--out', str(out), '--workers', '2'],
+                         capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-1500:]
+    summary = json.loads(run.stdout)
+    assert summary['resumed_samples'] == kept and summary['computed_samples'] == 40 - kept
+    assert _table(out) == reference
+
+
+def test_a_killed_worker_loses_nothing(tmp_path):
+    import psutil
+
+    on_disk = []
+
+    def kill_a_worker(proc):
+        workers = [c for c in psutil.Process(proc.pid).children(recursive=True)
+                   if 'multiprocessing' in ' '.join(c.cmdline())]
+        assert workers, 'the LocalCluster has worker processes'
+        on_disk.append(sum(pq.read_metadata(f).num_rows for f in (tmp_path / 'out' / 'parts').glob('part-*.parquet')))
+        workers[-1].kill()
+    out, proc, reference, _ = _interrupted_cli(tmp_path, kill_a_worker)
+    assert on_disk[0] < 40, 'killed while samples were still to run'
+    assert proc.returncode == 0
+    assert _table(out) == reference
