@@ -146,6 +146,7 @@ def test_a_separate_dask_scheduler_and_worker_give_the_same_table(reference, tmp
     ({'parameters': {'deploy': {'dist': 'uniform', 'low': 0, 'high': 1}}}, 'parameters.deploy.dist'),
     ({'parameters': {'gravity_g': {'dist': 'gaussian'}}}, 'parameters.gravity_g.dist'),
     ({'parameters': {'mass_kg': {'dist': 'loguniform', 'low': 1.0}}}, 'parameters.mass_kg.high: missing'),
+    ({'name': '../../evil'}, 'campaign.name'),
 ])
 def test_bad_campaign_input_is_named(change, field):
     doc = json.loads(json.dumps(DOC))
@@ -228,3 +229,22 @@ def test_a_killed_worker_loses_nothing(tmp_path):
     assert on_disk[0] < 40, 'killed while samples were still to run'
     assert proc.returncode == 0
     assert _table(out) == reference
+
+
+def test_a_server_that_is_not_a_dask_scheduler_is_named_even_with_nothing_to_run(reference, tmp_path):
+    import socket
+    import threading
+    listener = socket.socket()
+    listener.bind(('127.0.0.1', 0))
+    listener.listen()
+    accepted = []
+    threading.Thread(target=lambda: accepted.append(listener.accept()), daemon=True).start()   # silent, as HTTP
+    address = f'tcp://127.0.0.1:{listener.getsockname()[1]}'
+    with pytest.raises(UsageError, match='no Dask scheduler answers there'):
+        runner.connect(address, None)
+    listener.close()
+    # a finished campaign rerun against a bad scheduler: named too, and the table is kept
+    rows, _ = runner.run(CFG, tmp_path, workers=0, say=lambda s: None)
+    with pytest.raises(UsageError, match='unreachable'):
+        runner.run(CFG, tmp_path, scheduler='tcp://127.0.0.1:9', say=lambda s: None)
+    assert len(runner.finished(CFG, tmp_path)) == 20

@@ -1,7 +1,7 @@
 # A dispersion campaign: `scripts/deprover campaign --config <this file> [--samples N]`.
 # Each parameter: uniform {low, high}, normal {mean, std, low, high} (truncated), loguniform
 # {low, high}, fixed {value} (or the bare value), choice {values, weights} (deploy only).
-# Unnamed parameters keep their defaults (scripts/deprover campaign --help; deprover_sim/campaign/spec.py).
+# Unnamed parameters keep their defaults (deprover_sim/campaign/spec.py, PARAMETERS: default and range of each).
 campaign:
   name: dispersion
   seed: 1

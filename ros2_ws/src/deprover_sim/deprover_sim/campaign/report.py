@@ -17,6 +17,10 @@ ATTITUDES = tuple(a.name for a in sorted(RestingAttitude, key=lambda a: (a == Re
 
 
 def _column(rows: list[dict], key: str) -> np.ndarray:
+    """A numeric column (None: NaN); a categorical input as the index of its choice."""
+    p = PARAMETERS.get(key)
+    if p is not None and p.categorical:
+        return np.array([float(p.choices.index(r[key])) for r in rows])
     return np.array([float(r[key]) if r[key] is not None else math.nan for r in rows], dtype=float)
 
 
@@ -30,7 +34,9 @@ def _stats(v: np.ndarray) -> dict:
 
 
 def _varying_inputs(cfg: CampaignConfig) -> list[str]:
-    return [n for n, d in sorted(cfg.parameters.items()) if d.kind != 'fixed' and not PARAMETERS[n].categorical]
+    """The inputs that vary (a choice of two or more values counts, as the index of its value)."""
+    return [n for n, d in sorted(cfg.parameters.items())
+            if d.kind != 'fixed' and not (d.kind == 'choice' and len(d.values) < 2)]
 
 
 def sensitivity(rows: list[dict], cfg: CampaignConfig) -> dict[str, dict[str, float | None]]:
@@ -92,12 +98,22 @@ def plot(rows: list[dict], cfg: CampaignConfig, folder: Path) -> list[str]:
     escape = _column(rows, 'escape_speed_mps') * 1e3
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.hist(speed[np.isfinite(speed)], bins=30, color='tab:blue', alpha=0.8, label='lift-off speed')
-    if np.isfinite(escape).any():
-        for e in {float(np.nanmin(escape)), float(np.nanmax(escape))}:      # the escape speed's range
-            ax.axvline(e, color='tab:red', ls='--')
     over = sum(1 for r in rows if r['escape_exceeded'])
-    ax.set(xlabel='speed [mm/s]', ylabel='samples', title=f'{cfg.name}: hop speed vs escape speed (red; '
-                                                         f'{over} of {len(rows)} above)')
+    fin = speed[np.isfinite(speed)]
+    if np.isfinite(escape).any():
+        lo, hi = float(np.nanmin(escape)), float(np.nanmax(escape))
+        top = max(fin.max() if fin.size else 0.0, 1e-9) * 1.15
+        if lo <= top:                   # on the axis: the escape speeds' range
+            ax.axvspan(lo, min(hi, top), color='tab:red', alpha=0.15, label=f'escape speed {lo:.0f}-{hi:.0f} mm/s')
+            ax.set_xlim(0.0, max(top, hi))
+        else:                           # far beyond every hop: said, not drawn
+            ax.set_xlim(0.0, top)
+            ax.text(0.98, 0.95, f'escape speed {lo:.0f}-{hi:.0f} mm/s\n(off the axis)', transform=ax.transAxes,
+                    ha='right', va='top', color='tab:red')
+    ax.set(xlabel='speed [mm/s]', ylabel='samples', title=f'{cfg.name}: hop speed ({over} of {len(rows)} '
+                                                         f'at or above the escape speed)')
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend()
     save(fig, 'speed_hist.png')
     fig, ax = plt.subplots(figsize=(6, 4))
     ang = _column(lifted, 'hop_angle_deg')
@@ -114,8 +130,8 @@ def plot(rows: list[dict], cfg: CampaignConfig, folder: Path) -> list[str]:
     for key, label in (('distance_m', 'to the first touchdown'), ('rest_x_m', 'to rest')):
         d = np.sort(_column(lifted, key)[np.isfinite(_column(lifted, key))])
         if d.size:
-            ax.step(d, np.arange(1, d.size + 1) / d.size, where='post', label=label)
-    ax.set(xlabel='distance toward the hinge side [m]', ylabel='fraction of lifted-off samples',
+            ax.step(d, np.arange(1, d.size + 1) / d.size, where='post', label=f'{label} ({d.size} samples)')
+    ax.set(xlabel='distance toward the hinge side [m]', ylabel='fraction of the samples with that distance',
            title=f'{cfg.name}: distance CDF')
     ax.legend()
     save(fig, 'distance_cdf.png')

@@ -26,6 +26,7 @@ RETRIES = 1                   # a task that raised is run once more (a worker's 
 FLUSH_S = 2.0                 # finished samples reach the disk at least this often
 FLUSH_ROWS = 200              # ... or in batches of this many
 CONNECT_TIMEOUT_S = 10.0      # an unreachable --scheduler is named after this long
+PROBE_S = 5.0                 # ... and one that does not send its handshake within this
 
 
 def _write_atomic(table: pa.Table, path: Path) -> None:
@@ -73,8 +74,7 @@ def prepare_output(cfg: CampaignConfig, out: Path) -> list[dict]:
         except (json.JSONDecodeError, UnicodeDecodeError):
             raise UsageError(f'--out {out}: {ident.name} is damaged (not JSON); choose another --out') from None
         if held.get('fingerprint') != cfg.fingerprint():
-            raise UsageError(f'--out {out}: holds another campaign ({held.get("name")!r}: other parameters, seed '
-                             f'or hop core, {held.get("core", "python")!r}); '
+            raise UsageError(f'--out {out}: holds another campaign ({_differences(held, cfg.identity())} differ); '
                              f'choose another --out (nothing there was changed)')
     try:
         (out / 'parts').mkdir(parents=True, exist_ok=True)
@@ -87,18 +87,45 @@ def prepare_output(cfg: CampaignConfig, out: Path) -> list[dict]:
     return finished(cfg, out)
 
 
+def _differences(held: dict, ident: dict) -> str:
+    """The fields in which a held campaign differs from this one (parameters by name)."""
+    fields = [k for k in ('name', 'seed', 'core') if held.get(k) != ident.get(k)]
+    a, b = held.get('parameters', {}), ident['parameters']
+    fields += [f'parameters.{p}' for p in sorted(set(a) | set(b)) if a.get(p) != b.get(p)]
+    return ', '.join(fields) or 'the fingerprint'
+
+
+def _probe(scheduler: str) -> None:
+    """A Dask scheduler speaks first (its handshake): anything else at the address is named."""
+    import socket
+    host, sep, port = scheduler.removeprefix('tcp://').rpartition(':')
+    if not scheduler.startswith('tcp://') or not sep or not port.isdigit():
+        raise UsageError(f'--scheduler {scheduler}: not a scheduler address (expected tcp://HOST:PORT)')
+    try:
+        with socket.create_connection((host.strip('[]'), int(port)), timeout=CONNECT_TIMEOUT_S) as sock:
+            sock.settimeout(PROBE_S)
+            if not sock.recv(8):
+                raise UsageError(f'--scheduler {scheduler}: the server closed the connection: not a Dask scheduler')
+    except socket.timeout:
+        raise UsageError(f'--scheduler {scheduler}: no Dask scheduler answers there (nothing within '
+                         f'{CONNECT_TIMEOUT_S:g} s, or a server that does not speak first)') from None
+    except OSError as err:
+        raise UsageError(f'--scheduler {scheduler}: unreachable ({err.strerror or err})') from None
+
+
 def connect(scheduler: str | None, workers: int | None):
     """A Dask client: on `scheduler` (tcp://host:port), or on a LocalCluster of `workers`
     single-threaded worker processes (default: every core); workers=0: in this process
     (threads, for tests). Returns (client, cluster or None)."""
     from distributed import Client, LocalCluster
     if scheduler:
+        _probe(scheduler)
         try:
             return Client(scheduler, timeout=f'{CONNECT_TIMEOUT_S}s'), None
         except (OSError, TimeoutError) as err:
             raise UsageError(f'--scheduler {scheduler}: unreachable ({str(err).splitlines()[0][:160]})') from None
-        except ValueError as err:
-            raise UsageError(f'--scheduler {scheduler}: not a scheduler address ({err})') from None
+        except Exception as err:         # noqa: BLE001  (a server that is not a Dask scheduler)
+            raise UsageError(f'--scheduler {scheduler}: not a Dask scheduler ({type(err).__name__})') from None
     if workers == 0:
         cluster = LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None)
     else:
@@ -139,6 +166,8 @@ def run(cfg: CampaignConfig, out: Path, scheduler: str | None = None, workers: i
     todo = [i for i in range(cfg.samples) if i not in done]
     figures = {'resumed_samples': len(done), 'computed_samples': 0, 'wall_s': 0.0, 'samples_per_s': None}
     if not todo:
+        if scheduler:
+            _probe(scheduler)           # a bad --scheduler is named even with nothing left to run
         return kept, figures
     client, cluster = connect(scheduler, workers)
     t0 = time.monotonic()

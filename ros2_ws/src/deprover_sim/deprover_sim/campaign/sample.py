@@ -50,7 +50,7 @@ def error_text(err: Exception) -> str:
 def no_outputs(inputs: dict, escape_speed_mps: float = math.nan, error: str = '') -> dict:
     """The row of a sample before (or without) its hop: the inputs and empty outputs."""
     row = dict(inputs)
-    row.update({k: math.nan for k in OUTPUTS})
+    row.update({k: None for k in OUTPUTS})
     row.update(hopped=False, lifted_off=False, bounces=0, landing_attitude=RestingAttitude.UNKNOWN.name,
                escape_speed_mps=escape_speed_mps, escape_exceeded=False, end_reason='', error=error)
     return row
@@ -118,5 +118,8 @@ def run_sample(inputs: dict) -> dict:
             row['landing_attitude'] = start.name
     except Exception as err:         # noqa: BLE001  (a sample that breaks the model is a row, not the end)
         row['error'] = error_text(err)
+    for k in OUTPUTS:                # what a sample does not have is null in the table (NaN != NaN)
+        if isinstance(row[k], float) and not math.isfinite(row[k]):
+            row[k] = None
     row['_wall_s'] = time.monotonic() - t0       # not part of the table (not deterministic)
     return row

@@ -21,6 +21,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -30,7 +31,8 @@ from deprover_sim.hop.contact import GroundContact
 from deprover_sim.hop.studies import RoverParams, TABLE2_TORQUE_NM
 
 KINDS = ('uniform', 'normal', 'loguniform', 'fixed', 'choice')
-MAX_SAMPLES = 10_000_000
+MAX_SAMPLES = 1_000_000          # every sample's inputs are drawn up front (about 1 kB each)
+NAME = re.compile(r'^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$')    # the name is part of the default --out
 
 
 @dataclass(frozen=True)
@@ -216,6 +218,9 @@ def parse_campaign(doc, samples: int | None = None) -> CampaignConfig:
     params = {name: parse_distribution(str(name), d) for name, d in raw.items()}
     _check_together(params)
     name = str(c.get('name', 'campaign'))
+    if not NAME.match(name) or '..' in name:
+        raise UsageError(f'campaign.name = {name!r}: letters, digits, _ . - (at most 64, no ..): it names the '
+                         f'default output folder')
     return CampaignConfig(name=name, seed=seed, samples=n, parameters=params)
 
 
@@ -227,5 +232,7 @@ def load_campaign(path: Path, samples: int | None = None) -> CampaignConfig:
     try:
         doc = yaml12.safe_load(text)
     except Exception as err:         # noqa: BLE001  (any YAML error: one line)
-        raise UsageError(f'--config {path}: not valid YAML ({str(err).splitlines()[0]})') from None
+        mark = getattr(err, 'problem_mark', None)
+        where = f' at line {mark.line + 1}, column {mark.column + 1}' if mark is not None else ''
+        raise UsageError(f'--config {path}: not valid YAML{where} ({str(err).splitlines()[0]})') from None
     return parse_campaign(doc, samples)

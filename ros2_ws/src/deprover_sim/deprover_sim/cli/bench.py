@@ -127,7 +127,8 @@ def bench_campaign(repeat: int) -> dict:
     from deprover_sim.campaign import runner
     from deprover_sim.campaign.spec import load_campaign
     from deprover_sim.mission.orchestrator import default_mission_file
-    cfg = load_campaign(default_mission_file('campaign.yaml'), samples=60)
+    # 200 samples: hops to rest vary 10x in cost, so a short run measures its last long sample
+    cfg = load_campaign(default_mission_file('campaign.yaml'), samples=200)
     out = {}
     for key, workers in (('campaign_samples_per_s', os.cpu_count() or 1), ('campaign_samples_per_s_one_process', 1)):
         with tempfile.TemporaryDirectory() as tmp:

@@ -22,7 +22,8 @@ from deprover_sim.errors import UsageError
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser('campaign', help='dispersion campaign: Monte Carlo hops over uncertain parameters on Dask '
                                         '(Parquet table, summary, plots; resumable)')
-    p.add_argument('--config', required=True, help='campaign YAML (see share/deprover_sim/config/campaign.yaml)')
+    p.add_argument('--config', required=True, help='campaign YAML (example: ros2_ws/src/deprover_sim/config/'
+                                                   'campaign.yaml; parameters and ranges: deprover_sim/campaign/spec.py)')
     p.add_argument('--samples', type=int, help='number of samples (overrides the YAML)')
     p.add_argument('--scheduler', metavar='ADDR', help='an existing Dask scheduler, e.g. tcp://host:8786 '
                                                        '(default: a LocalCluster on this machine)')
