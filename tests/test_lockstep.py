@@ -15,8 +15,9 @@ from deprover_sim.recording.compare import compare
 REPO = Path(__file__).resolve().parents[1]
 CLI = str(REPO / 'scripts/deprover')
 # one hop when settled and an AT_TIME goal: both kinds of scheduled start
+AT_S = 140.0      # the first hop's bounces end at ~111 s (multirate and 50 Hz): at rest by then
 SCENARIO = {'mission': {'name': 'rerun', 'duration_s': 260.0,
-                        'schedule': [{'when': 'settled'}, {'at_s': 110.0}],
+                        'schedule': [{'when': 'settled'}, {'at_s': AT_S}],
                         # truth every tick: the landing position is read from it to 20 ms
                         'node_overrides': {'plant': {'truth_rate_hz': 50.0, 'clock_every_ticks': 5}}}}
 
@@ -52,13 +53,13 @@ def test_the_composed_graph_records_the_same_streams_as_one_process_per_node(run
 def test_both_scheduled_hops_flew_and_the_second_started_at_its_sim_time(runs):
     s = json.loads((runs['first'] / 'summary.json').read_text())
     assert s['exit_code'] == 0 and s['hops_completed'] == 2
-    # the AT_TIME goal: HOP entered at the first tick at or after 110 s (the rover was at rest,
+    # the AT_TIME goal: HOP entered at the first tick at or after AT_S (the rover was at rest,
     # so the rest period was cut to end exactly there)
-    assert s['hops'][1]['liftoff_time_s'] > 110.0
+    assert s['hops'][1]['liftoff_time_s'] > AT_S
     from deprover_sim.mission.analysis import read_bag
     rec = read_bag(runs['first'] / 'bag', topics=('/controller/state',))
     hop_entries = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for _, m in rec.states if m.state == 1]
-    assert any(abs(t - 110.0) < 1e-9 for t in hop_entries), hop_entries
+    assert any(abs(t - AT_S) < 1e-9 for t in hop_entries), hop_entries
 
 
 @pytest.fixture(scope='module')

@@ -10,7 +10,7 @@ import math
 import pytest
 
 from deprover_control.params import ConfigError
-from deprover_control.controller import (HINGE_STALL_LOAD_FACTOR, LANDED_STILL_S, ControllerConfig, Inputs,
+from deprover_control.controller import (HINGE_STALL_LOAD_FACTOR, LANDED_STILL_S, LID_APPROACH_RAD, ControllerConfig, Inputs,
                                          PhaseEdges, ThermalControllerCore)
 from deprover_control.enums import ControllerStateId as S
 from deprover_control.enums import EventCode, HopMode, HopStart, MotorMode, Opcode, Phase, Severity, Status
@@ -130,8 +130,10 @@ COMMANDS = [
     (S.CLOSED, MotorMode.OFF, 0.0, CFG.lid_torque_nm, CFG.lid_rate_radps),     # at rest, lid on its stop
     (S.HOP, MotorMode.TORQUE, HOP_TORQUE_NM, HOP_TORQUE_NM, 100.0),
     (S.OPEN, MotorMode.POSITION, math.pi, CFG.lid_torque_nm, CFG.lid_rate_radps),
-    (S.FLIGHT_CLOSED, MotorMode.OFF, 0.0, CFG.lid_torque_nm, CFG.lid_rate_radps),   # lid settled: coasting
-    (S.CLOSE_BEFORE_LANDING, MotorMode.POSITION, 0.0, CFG.lid_torque_nm, CFG.lid_rate_radps),
+    # lid settled closed in flight: pressed onto its stop, no angle loop
+    (S.FLIGHT_CLOSED, MotorMode.TORQUE, -CFG.flight_hold_torque_nm, CFG.flight_hold_torque_nm, CFG.lid_rate_radps),
+    (S.CLOSE_BEFORE_LANDING, MotorMode.TORQUE, -CFG.flight_hold_torque_nm, CFG.flight_hold_torque_nm,
+     CFG.lid_rate_radps),
     (S.SAFE, MotorMode.OFF, 0.0, CFG.lid_torque_nm, CFG.lid_rate_radps),    # at rest, lid on its stop
 ]
 
@@ -274,7 +276,8 @@ def test_predicted_landing_within_the_margin_closes_before_landing(start, ttl, c
     assert out.state == (S.CLOSE_BEFORE_LANDING if closes else start)
     if closes:
         assert transitions(out.events) == [(start, S.CLOSE_BEFORE_LANDING)]
-        assert out.command.target == 0.0
+        # the lid (on its stop here) pressed closed
+        assert (out.command.mode, out.command.target) == (MotorMode.TORQUE, -CFG.flight_hold_torque_nm)
 
 
 @pytest.mark.parametrize('start', [S.OPEN, S.FLIGHT_CLOSED], ids=lambda s: s.name)
@@ -909,28 +912,57 @@ def test_at_rest_the_period_ends_at_the_next_scheduled_goal():
     assert r.t + out.period_ns == seconds_to_ns(1.0)
 
 
-def test_in_flight_with_the_lid_settled_the_period_ends_at_the_close_margin_and_the_next_switch():
-    r = Rover(MULTI).into(S.OPEN)
-    out = r.flight(FACING_SPACE, hinge_rad=math.pi, hinge_rate_radps=0.0, time_to_landing_s=100.0)
+def test_in_flight_the_period_ends_at_the_close_margin_and_the_next_switch():
+    r = Rover(MULTI).into(S.FLIGHT_CLOSED)                  # closed, settled: the flight period
+    out = r.flight(FACING_SURFACE, hinge_rad=0.0, hinge_rate_radps=0.0, time_to_landing_s=100.0)
     assert out.period_ns == seconds_to_ns(MULTI.flight_period_s)
-    out = r.flight(FACING_SPACE, hinge_rad=math.pi, hinge_rate_radps=0.0, time_to_landing_s=MULTI.close_margin_s + 0.1)
+    out = r.flight(FACING_SURFACE, hinge_rad=0.0, hinge_rate_radps=0.0, time_to_landing_s=MULTI.close_margin_s + 0.1)
     assert out.period_ns == seconds_to_ns(0.1)
-    # turning toward th1 at 0.2 rad/s from 0.05 rad before it: the next tick at the switch
-    out = r.flight(TH1 - 0.05, hinge_rad=math.pi, hinge_rate_radps=0.0, rate_radps=0.2)
-    assert out.period_ns == seconds_to_ns(0.05 / 0.2)
+    r = Rover(MULTI).into(S.OPEN)                           # open, held by the loop: the lid period
+    out = r.flight(FACING_SPACE, hinge_rad=math.pi, hinge_rate_radps=0.0, time_to_landing_s=100.0)
+    assert out.period_ns == seconds_to_ns(MULTI.flight_lid_period_s)
+    # turning toward th1 at 0.2 rad/s from 0.01 rad before it: the next tick at the switch
+    out = r.flight(TH1 - 0.01, hinge_rad=math.pi, hinge_rate_radps=0.0, rate_radps=0.2)
+    assert out.period_ns == seconds_to_ns(0.01 / 0.2)
 
 
-def test_the_period_is_fast_while_the_lid_moves_and_without_multirate():
-    r = Rover(MULTI).into(S.OPEN)
-    assert r.flight(FACING_SPACE, hinge_rad=math.pi / 2, hinge_rate_radps=0.5).period_ns == seconds_to_ns(0.02)
+def test_a_slew_in_flight_ticks_at_the_flight_lid_period_its_last_degrees_onto_the_stop_and_on_the_ground_fast():
+    slow = seconds_to_ns(MULTI.flight_lid_period_s)
+    r = Rover(MULTI).into(S.OPEN)                                   # opening: the lid period all the way
+    assert r.flight(FACING_SPACE, hinge_rad=math.pi / 2, hinge_rate_radps=0.5).period_ns == slow
+    assert r.flight(FACING_SPACE, hinge_rad=math.pi - 1e-3, hinge_rate_radps=0.05).period_ns == slow
+    # a slew never steps over the close margin
+    out = r.flight(FACING_SPACE, hinge_rad=2.0, hinge_rate_radps=0.5, time_to_landing_s=MULTI.close_margin_s + 0.07)
+    assert out.period_ns == seconds_to_ns(0.07)
+    r = Rover(MULTI).into(S.FLIGHT_CLOSED)                          # closing
+    assert r.flight(FACING_SURFACE, hinge_rad=2.0, hinge_rate_radps=-0.5).period_ns == slow
+    # 0.05 rad before its last LID_APPROACH_RAD at 0.5 rad/s: the next tick where that begins
+    out = r.flight(FACING_SURFACE, hinge_rad=LID_APPROACH_RAD + 0.05, hinge_rate_radps=-0.5)
+    assert out.period_ns == seconds_to_ns(0.05 / 0.5)
+    out = r.flight(FACING_SURFACE, hinge_rad=LID_APPROACH_RAD - 1e-3, hinge_rate_radps=-0.05)
+    assert out.period_ns == seconds_to_ns(MULTI.fast_period_s)
+    # moving away from the stop (thrown by the spin): the slow period, no shortening
+    assert r.flight(FACING_SURFACE, hinge_rad=0.5, hinge_rate_radps=0.3).period_ns == slow
+    r = Rover(MULTI).into(S.CLOSE_BEFORE_LANDING)                   # closing before landing: the same
+    assert r.flight(FACING_SURFACE, hinge_rad=2.0, hinge_rate_radps=-0.5, time_to_landing_s=5.0).period_ns == slow
+    assert r.flight(FACING_SURFACE, hinge_rad=0.04, hinge_rate_radps=-0.05).period_ns == seconds_to_ns(0.02)
+    # the lid moving on the ground: fast
+    assert r.ground(hinge_rad=0.3, hinge_rate_radps=-0.3, rate_radps=0.3).period_ns == seconds_to_ns(0.02)
     r50 = Rover().into(S.CLOSED)
     assert r50.ground().period_ns == seconds_to_ns(CFG.fast_period_s)
 
 
-def test_closed_before_landing_the_landing_is_fast_and_the_bounces_after_it_slow():
+def test_closed_before_landing_the_flights_coast_to_the_predicted_touchdown_and_the_landing_is_fast():
     r = Rover(MULTI).into(S.CLOSE_BEFORE_LANDING)
-    out = r.flight(FACING_SURFACE, hinge_rad=0.0, hinge_rate_radps=0.0)
+    out = r.flight(FACING_SURFACE, hinge_rad=0.0, hinge_rate_radps=0.0)      # the landing far off
+    assert out.period_ns == seconds_to_ns(MULTI.flight_period_s)
+    out = r.flight(FACING_SURFACE, hinge_rad=0.0, hinge_rate_radps=0.0, time_to_landing_s=0.3)
+    assert out.period_ns == seconds_to_ns(0.3)                               # a tick at the predicted touchdown
+    out = r.flight(FACING_SURFACE, hinge_rad=0.0, hinge_rate_radps=0.0, time_to_landing_s=0.0)
     assert out.period_ns == seconds_to_ns(MULTI.fast_period_s)               # the landing to come
+    out = r.flight(FACING_SURFACE, hinge_rad=0.02, hinge_rate_radps=0.1, time_to_landing_s=3.0)
+    assert out.period_ns == seconds_to_ns(MULTI.fast_period_s)               # the lid off its stop: the loop
+    assert out.command.mode == MotorMode.POSITION
     r.ground(hinge_rad=0.0, rate_radps=0.3)                                   # touchdown
     out = r.flight(FACING_SURFACE, hinge_rad=0.0, hinge_rate_radps=0.0)      # a bounce flight
     assert out.state == S.CLOSE_BEFORE_LANDING and out.period_ns == seconds_to_ns(MULTI.flight_period_s)
@@ -954,12 +986,19 @@ def test_landed_and_still_for_landed_still_s_the_motor_is_off_at_any_rate_and_th
         assert out.command.mode == MotorMode.POSITION
 
 
-def test_in_flight_the_motor_is_off_only_while_the_lid_is_settled_on_its_target():
+def test_in_flight_the_closed_lid_is_pressed_on_its_stop_only_while_settled_and_the_open_lid_is_always_held():
     r = Rover().into(S.OPEN)
-    assert r.flight(FACING_SPACE, hinge_rad=math.pi / 2, hinge_rate_radps=0.5).command.mode == MotorMode.POSITION
-    assert r.flight(FACING_SPACE, hinge_rad=math.pi, hinge_rate_radps=0.0).command.mode == MotorMode.OFF
-    out = r.flight(FACING_SPACE, hinge_rad=math.pi - 2 * CFG.lid_settled_rad, hinge_rate_radps=0.0)
-    assert (out.command.mode, out.command.target) == (MotorMode.POSITION, math.pi)     # drifted: drive back
+    for hinge, rate in ((math.pi / 2, 0.5), (math.pi, 0.0)):     # slewing, and on pi: the angle loop
+        out = r.flight(FACING_SPACE, hinge_rad=hinge, hinge_rate_radps=rate)
+        assert (out.command.mode, out.command.target) == (MotorMode.POSITION, math.pi)
+    r = Rover().into(S.FLIGHT_CLOSED)
+    out = r.flight(FACING_SURFACE, hinge_rad=0.0, hinge_rate_radps=0.0)
+    assert (out.command.mode, out.command.target) == (MotorMode.TORQUE, -CFG.flight_hold_torque_nm)
+    out = r.flight(FACING_SURFACE, hinge_rad=2 * CFG.lid_settled_rad, hinge_rate_radps=0.0)
+    assert (out.command.mode, out.command.target) == (MotorMode.POSITION, 0.0)       # thrown off: drive back
+    free = ControllerConfig(flight_hold_torque_nm=0.0)
+    out = Rover(free).into(S.FLIGHT_CLOSED).flight(FACING_SURFACE, hinge_rad=0.0, hinge_rate_radps=0.0)
+    assert out.command.mode == MotorMode.OFF                                         # no hold: the motor off
 
 
 # ---------------------------------------------------------------------- the resting attitude gates a hop

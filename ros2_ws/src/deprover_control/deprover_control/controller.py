@@ -47,6 +47,7 @@ REST_ABOVE_GROUND_RAD = math.radians(2.0)   # rest cooling: the swing stops this
 REST_REACHED_RAD = math.radians(0.5)        # ... within this of that target: reached
 REST_CLOSED_RAD = 0.01             # rest cooling: swung back within this of the stop (and still): closed
 REST_APPROACH_RAD = math.radians(3.0)   # rest cooling: the swing's last this much (to the release or the stop) ticks fast
+LID_APPROACH_RAD = REST_APPROACH_RAD    # in flight: a slew's last this much (to its target) ticks fast
 COMMANDED_SAFE_REASON = 'SAFE commanded'   # the reason of a SAFE entered on the SAFE command
 REST_BLOCKED_S = 3600.0            # rest cooling: after a swing open that stalled, none for this long
 LANDED_STILL_S = 0.5               # landed, the rover and the lid still this long (at the fast rate): motor off, settle_period_s
@@ -112,6 +113,10 @@ class ControllerConfig:
                                       edge=DEG, lo=0.0, hi=90.0, lo_open=True)
     lid_torque_nm: float = spec(5e-3, 'torque limit of the lid angle loop', 'N m', lo=0.0, lo_open=True)
     lid_rate_radps: float = spec(1.0, 'rate limit of the lid angle loop', 'rad/s', lo=0.0, lo_open=True)
+    flight_hold_torque_nm: float = spec(2e-3, 'in flight with the lid closed and settled: the torque that presses it '
+                                              'onto its stop (the spin\'s opening torque on the closed lid is '
+                                              'about 6.6e-4 N m s^2 x spin^2: this holds it up to 1.7 rad/s; 0: '
+                                              'motor off, the lid free)', 'N m', lo=0.0)
     closed_tolerance_rad: float = spec(5.0, 'hinge within this of 0 at touchdown: landed closed', edge=DEG,
                                        lo=0.0, hi=90.0, lo_open=True)
     passive: bool = spec(False, 'a passive rover: no deployment law, lid held closed in flight')
@@ -120,6 +125,10 @@ class ControllerConfig:
                                       'dynamics', 's', lo=1e-3, hi=1.0)
     flight_period_s: float = spec(0.5, 'control period in ballistic flight with the lid settled', 's',
                                   lo=1e-3, hi=10.0)
+    flight_lid_period_s: float = spec(0.2, 'control period of the lid angle loop in flight: open (slewing and '
+                                           'holding at pi), and a slew closed but its last 3 deg onto the stop at '
+                                           'fast_period_s (the driver scales its rate loop to the hold)', 's',
+                                      lo=1e-3, hi=0.5)
     rest_period_s: float = spec(5.0, 'control period at rest on the ground with the lid closed and still', 's',
                                 lo=1e-3, hi=60.0)
     settle_period_s: float = spec(0.25, 'control period after a landing once the rover has not rotated and the lid '
@@ -390,6 +399,9 @@ class ThermalControllerCore:
             if self.rest_released:
                 return DeployCmd(MotorMode.OFF, target, c.rest_lid_torque_nm, c.rest_lid_rate_radps)
             return DeployCmd(MotorMode.POSITION, target, c.rest_lid_torque_nm, c.rest_lid_rate_radps)
+        if self._coasting() and self._lid_target() == 0.0 and c.flight_hold_torque_nm > 0.0:
+            # closed in flight: pressed onto its stop (the spin would throw a free lid off it)
+            return DeployCmd(MotorMode.TORQUE, -c.flight_hold_torque_nm, c.flight_hold_torque_nm, c.lid_rate_radps)
         if self._resting_closed() or self._landed_still() or self._coasting():
             return DeployCmd(MotorMode.OFF, self._lid_target(), c.lid_torque_nm, c.lid_rate_radps)
         if self.rest_swing and self.phase == Phase.ON_GROUND and self.state in (S.CLOSED, S.SAFE):
@@ -869,14 +881,13 @@ class ThermalControllerCore:
         return self.cfg.open_rad if self.state == S.OPEN else 0.0
 
     def _coasting(self) -> bool:
-        """Ballistic flight with the lid settled: the motor off (at any rate, so the 50 Hz
-        reference flies the same physics), and the next tick can be far away (a loop held over
-        a long tick would kick the lid); the lid drifting off its target turns it back on."""
-        if not self._lid_settled() or self.phase != Phase.IN_FLIGHT:
-            return False
-        if self.state in (S.OPEN, S.FLIGHT_CLOSED):
-            return True
-        return self.state == S.CLOSE_BEFORE_LANDING and self.touchdown_ns is not None   # bouncing
+        """Ballistic flight with the lid settled closed: no angle loop (at any rate, so the
+        50 Hz reference flies the same physics), a constant torque presses the lid onto its stop
+        (`flight_hold_torque_nm`; 0: the motor off), and the next tick can be far away. The lid
+        off its stop turns the loop back on. (Open, the spin pulls a free lid off pi: the angle
+        loop holds it there at flight_lid_period_s.)"""
+        return (self._lid_settled() and self.phase == Phase.IN_FLIGHT
+                and self.state in (S.FLIGHT_CLOSED, S.CLOSE_BEFORE_LANDING))
 
     def _lid_settled(self) -> bool:
         target = self._lid_target()
@@ -899,54 +910,73 @@ class ThermalControllerCore:
             if abs(self.last_hinge_rate) >= c.still_rate_radps or abs(self.last_rate) >= c.still_rate_radps:
                 return fast                                              # the lid dropping onto the ground
             return self._rest_period_ns()
-        if not c.multirate or self.state in (S.HOP, S.REST_OPEN) or not self._lid_settled():
+        if not c.multirate or self.state in (S.HOP, S.REST_OPEN):
             return fast
+        if not self._lid_settled() or self.state == S.OPEN:
+            if self.phase != Phase.IN_FLIGHT or self.state not in (S.OPEN, S.FLIGHT_CLOSED, S.CLOSE_BEFORE_LANDING):
+                return fast
+            # the angle loop in flight at flight_lid_period_s (a slew to the closed stop: its
+            # last LID_APPROACH_RAD fast, as at 50 Hz), ticking at the law's next switch and at
+            # the close margin / predicted touchdown
+            period = (c.flight_lid_period_s if self.state == S.OPEN else
+                      self._slew_period_s(0.0, LID_APPROACH_RAD, c.flight_lid_period_s))
+            return max(fast, seconds_to_ns(min(period, self._flight_event_s())))
         if self.state == S.CLOSE_BEFORE_LANDING:
-            # closed: the landing itself at the fast rate; the bounce flights after it are
-            # ballistic, coasting (the contact dynamics between them are not), up to the
-            # predicted touchdown: an impact inside a long sample is rotated into the world at
-            # the sample's mid attitude, off by the spin over half of it (dead reckoning).
+            # closed: the landing itself at the fast rate; the flight to it and the bounce
+            # flights after it are ballistic, coasting (the contact dynamics between them are
+            # not), up to the predicted touchdown: an impact inside a long sample is rotated into
+            # the world at the sample's mid attitude, off by the spin over half of it (dead reckoning).
             # Landed and still (motor off): it slides to a stop on the ground, settle_period_s
             if self._landed_still():
                 return max(fast, seconds_to_ns(c.settle_period_s))
             if not self._coasting():
                 return fast
-            period = c.flight_period_s
-            if math.isfinite(self.last_ttl_s):
-                period = min(period, self.last_ttl_s)
-            return max(fast, seconds_to_ns(period))
-        if self.state in (S.OPEN, S.FLIGHT_CLOSED):
-            period = c.flight_period_s
-            if math.isfinite(self.last_ttl_s):
-                period = min(period, self.last_ttl_s - c.close_margin_s)
-            if not c.passive and abs(self.last_rate) > 0.0 and self.attitude_ns is not None:
-                direction = math.copysign(1.0, self.last_rate)
-                if c.policy == 'thermostat' and self.temp_k is not None:
-                    turn = thermostat_switch_distance(self.thermostat, self.state == S.OPEN, self._attitude,
-                                                      direction, self.temp_k)
-                else:
-                    turn = switch_distance(self.law, self.state == S.OPEN, self._attitude, direction)
-                period = min(period, float(turn) / abs(self.last_rate))
-            return max(fast, seconds_to_ns(period))
+            return max(fast, seconds_to_ns(min(c.flight_period_s, self._flight_event_s())))
+        if self.state == S.FLIGHT_CLOSED:
+            return max(fast, seconds_to_ns(min(c.flight_period_s, self._flight_event_s())))
         # CLOSED or SAFE (on the ground: at rest, SAFE ticks as slowly as CLOSED)
         if self.phase != Phase.ON_GROUND or abs(self.last_rate) >= c.still_rate_radps:
             return fast
         return self._rest_period_ns()
 
-    def _rest_swing_period_ns(self) -> int:
-        """The slow swing: rest_lid_period_s while it travels, shortened to tick where the hinge
-        (at its present rate) comes within REST_APPROACH_RAD of its target; fast from there, so
-        the swing ends (the release just above the ground, the closing on the stop) as at 50 Hz [ns]."""
+    def _flight_event_s(self) -> float:
+        """Time to the next thing a flight tick must not step over [s]: closing before landing,
+        the predicted touchdown; flying the attitude law, the close margin and the law's next
+        switch at the present spin (inf: none known)."""
         c = self.cfg
-        fast = seconds_to_ns(c.fast_period_s)
-        target = self.rest_open_target_rad() if self.rest_lid_open else 0.0
-        to_go = abs(target - self.last_hinge) - REST_APPROACH_RAD
+        ttl = self.last_ttl_s if math.isfinite(self.last_ttl_s) else math.inf
+        if self.state == S.CLOSE_BEFORE_LANDING:
+            return ttl
+        period = ttl - c.close_margin_s
+        if not c.passive and abs(self.last_rate) > 0.0 and self.attitude_ns is not None:
+            direction = math.copysign(1.0, self.last_rate)
+            if c.policy == 'thermostat' and self.temp_k is not None:
+                turn = thermostat_switch_distance(self.thermostat, self.state == S.OPEN, self._attitude,
+                                                  direction, self.temp_k)
+            else:
+                turn = switch_distance(self.law, self.state == S.OPEN, self._attitude, direction)
+            period = min(period, float(turn) / abs(self.last_rate))
+        return period
+
+    def _slew_period_s(self, target_rad: float, approach_rad: float, slow_s: float) -> float:
+        """A lid slew: `slow_s` while it travels, shortened to tick where the hinge (at its
+        present rate) comes within approach_rad of its target; the fast period from there, so the
+        slew ends (on the target, the stop, the release) as at 50 Hz [s]."""
+        c = self.cfg
+        to_go = abs(target_rad - self.last_hinge) - approach_rad
         if to_go <= 0.0:
-            return fast
-        period = c.rest_lid_period_s
-        if (target - self.last_hinge) * self.last_hinge_rate > 0.0:
+            return c.fast_period_s
+        period = slow_s
+        if (target_rad - self.last_hinge) * self.last_hinge_rate > 0.0:
             period = min(period, to_go / abs(self.last_hinge_rate))
-        return max(fast, seconds_to_ns(period))
+        return period
+
+    def _rest_swing_period_ns(self) -> int:
+        """The slow swing at rest: rest_lid_period_s, its last REST_APPROACH_RAD fast [ns]."""
+        c = self.cfg
+        target = self.rest_open_target_rad() if self.rest_lid_open else 0.0
+        period = self._slew_period_s(target, REST_APPROACH_RAD, c.rest_lid_period_s)
+        return max(seconds_to_ns(c.fast_period_s), seconds_to_ns(period))
 
     def _rest_period_ns(self) -> int:
         """The rest period, shortened to tick at the next scheduled goal [ns]."""

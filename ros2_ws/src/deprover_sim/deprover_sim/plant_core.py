@@ -47,6 +47,7 @@ CONTACT_SWITCH_M = 1e-6   # a corner closes its switch within 1 um of the ground
 MIN_STEP_S, MAX_FIRST_STEP_S = 1e-6, 1e-3   # first trial step of each tick (the integrator adapts)
 THERMAL_SUBSTEP_S = 1.0            # RK4 sub-step of the thermal model at a fixed attitude (error < 1e-9 K)
 RIGID_THERMAL_SUBSTEP_S = 0.02     # attitude sampling of a rigid ballistic stretch (as a 50 Hz tick)
+SETTLED_HORIZON_S = 1.0            # rigid flight: the hinge's acceleration would not reach SETTLED_RADPS within this
 REST_HORIZON_S = 1.0               # at rest: the accelerations would not reach the rest limits within this
 
 
@@ -263,7 +264,7 @@ class PlantCore:
             self._imu_to(t1, self.y)
         else:
             y, t = self.y, t0
-            if no_torque and self._rigid_in_flight():
+            if self._rigid_in_flight():
                 self.path_counts['ballistic'] += 1
                 dt_td = rigid_touchdown_dt(self.model, y, horizon_s=t1 - t0)
                 t_td = t0 + dt_td
@@ -324,9 +325,32 @@ class PlantCore:
         return math.hypot(*a_com) < REST_SPEED_MPS / REST_HORIZON_S and abs(spin) < REST_SPIN_RADPS / REST_HORIZON_S
 
     def _rigid_in_flight(self) -> bool:
-        """No corner near the ground and the hinge still: one rigid body."""
-        _, thd = self.model.hinge(self.y)
-        return abs(thd) < SETTLED_RADPS and min(self.model.corner_heights(self.y)) > CONTACT_SWITCH_M
+        """No corner near the ground, the hinge still, and the lid either pressed onto its
+        closed stop (the hinge torque and the spin together would close it: the stop carries
+        the difference, constant in rigid flight) or off it in equilibrium (its acceleration
+        would not reach SETTLED_RADPS within SETTLED_HORIZON_S); or the hinge jammed: one rigid
+        body. (The spin pulls a free lid off its stop: still there, but not held.)"""
+        theta, thd = self.model.hinge(self.y)
+        if abs(thd) >= SETTLED_RADPS or min(self.model.corner_heights(self.y)) <= CONTACT_SWITCH_M:
+            return False
+        if self.jam_rad is not None:
+            return True
+        limit = SETTLED_RADPS / SETTLED_HORIZON_S
+        free = self._hinge_acceleration_without_stop()
+        return free < -limit if theta < 0.0 else abs(free) < limit
+
+    def _hinge_acceleration_without_stop(self) -> float:
+        """The hinge's acceleration under its torque and the motion, the closed stop's force
+        left out (the stiff stop's own jitter, ~1e-9 rad, would hide the sign) [rad/s^2]."""
+        m = self.model
+
+        def law(t: float, theta: float, theta_dot: float) -> float:
+            tau = self._torque(t, theta, theta_dot)
+            stop = -m.k_stop * theta - m.c_stop * theta_dot if theta < 0.0 else 0.0
+            return tau - stop if stop > 0.0 else tau
+
+        a = m.dae_rhs(self.t_s, self.y, self.dyn.modes, law)
+        return a[11] - a[8]
 
     # ---------------------------------------------------------------- thermal
     def _exposure(self, y: np.ndarray) -> float:
