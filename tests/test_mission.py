@@ -145,13 +145,15 @@ def test_replay_of_the_unchanged_controller_reports_no_difference(mission):
     run = subprocess.run([CLI, 'replay', str(out / 'bag'), '--json'], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stdout + run.stderr
     report = json.loads(run.stdout)
-    assert not report['differs'] and report['commands_compared'] > 2000   # one hop: ~2800 ticks multi-rate
+    assert not report['differs'] and report['commands_compared'] > 1000   # one hop: ~1450 ticks multi-rate
     assert report['max_attitude_diff_rad'] == 0.0
 
 
 def test_replay_with_a_changed_threshold_reports_a_difference(mission):
     _, out = mission
-    run = subprocess.run([CLI, 'replay', str(out / 'bag'), '--json', '--set', 'theta_th1_deg=80.0'],
+    # 47 deg past the recorded 73 deg: the law switches at least a flight tick earlier (at 0.5 s
+    # ticks the spin turns ~17 deg a tick, so a change of a few deg can fall between two ticks)
+    run = subprocess.run([CLI, 'replay', str(out / 'bag'), '--json', '--set', 'theta_th1_deg=120.0'],
                          capture_output=True, text=True, timeout=120)
     assert run.returncode == 1
     report = json.loads(run.stdout)
@@ -160,7 +162,8 @@ def test_replay_with_a_changed_threshold_reports_a_difference(mission):
 
 def _start_mission(tmp: Path) -> tuple[subprocess.Popen, Path]:
     out = tmp / 'out'
-    doc = {'mission': dict(SHORT['mission'], duration_s=300.0)}
+    # long enough in sim time that the graph still runs when it is killed (1 hop: ~15 s wall)
+    doc = {'mission': dict(SHORT['mission'], duration_s=3000.0)}
     proc = subprocess.Popen([CLI, 'mission', '--config', str(_write(tmp, doc)), '--out', str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
     return proc, out

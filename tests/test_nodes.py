@@ -326,8 +326,11 @@ def test_repeated_hops_keep_the_deployment_rover_in_range():
             res = goal.get_result_async()
             h.spin_until(res.done, 600, 'the hop result')
         temps = [m.temperature_k - 273.15 for m in rec.truth]
-        flying = [m for m in rec.truth if m.phase == RoverState.PHASE_IN_FLIGHT]
-        assert len(flying) > 2000, 'mostly in flight'
+        # truth comes with every tick, and a tick in flight lasts up to flight_period_s: by sim time
+        stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in rec.truth]
+        flying_s = sum(b - a for a, b, m in zip(stamps, stamps[1:], rec.truth)
+                       if m.phase == RoverState.PHASE_IN_FLIGHT)
+        assert flying_s > 0.5 * (stamps[-1] - stamps[0]), 'mostly in flight'
         assert -30.0 <= min(temps) and max(temps) <= 60.0
         assert max(temps) > 35.0, 'the run was hot enough to matter'
     finally:

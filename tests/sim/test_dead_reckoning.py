@@ -1,5 +1,5 @@
-"""Position from the onboard sensors: the plant's accelerometer is the mean specific force over
-each sample (a delta-velocity IMU), and the estimator dead-reckons the centre of mass's x through
+"""Position from the onboard sensors: the plant's IMU is a strapdown one (delta-angle and
+delta-velocity over each sample, the latter in B's frame at the sample's stamp), and the estimator dead-reckons the centre of mass's x through
 the push, the flight, the bounces and the slide, from the plant's own samples (no truth)."""
 from __future__ import annotations
 
@@ -26,32 +26,45 @@ def _plant(pitch: float, seed: int = 3, **params) -> PlantCore:
     return plant
 
 
-def test_the_accelerometer_measures_a_whole_impact_between_two_samples():
-    # the closed rover dropped 5 mm, falling at 30 mm/s sideways and down: the bounce takes a
-    # few tens of ms; the sum of the samples (rotated, gravity added back) is B's velocity change
+def _falling_spinning_rover(spin_radps: float) -> PlantCore:
+    """The closed rover 5 mm up, falling at 30 mm/s sideways and down and spinning (one rigid body)."""
     plant = _plant(0.0, accel_noise_std=0.0, gyro_noise_std=0.0)
-    plant.y[1] += 0.005
-    plant.y[4] += 0.005
-    plant.y[[6, 9]] = 0.03
-    plant.y[[7, 10]] = -0.03
-    plant.dyn.set_modes_from_heights(plant.y)
+    y = plant.y
+    y[[1, 4]] += 0.005
+    xc, zc = plant.model.com(y)[0:2]
+    for k in (0, 3):
+        y[6 + k] = 0.03 - spin_radps * (y[k + 1] - zc)
+        y[6 + k + 1] = -0.03 + spin_radps * (y[k] - xc)
+    y[8] = y[11] = spin_radps
+    plant.dyn.set_modes_from_heights(y)
     plant.truth = plant._truth(1.0)
-    v0 = np.array(plant.y[[9, 10]])
+    return plant
+
+
+@pytest.mark.parametrize('tick_ns, spin', [(TICK_NS, 0.0), (TICK_NS, 0.5), (1_000_000_000, 0.5)],
+                         ids=['20 ms', '20 ms spinning', 'one 1 s sample spinning'])
+def test_the_imu_measures_a_whole_impact_inside_a_sample_exactly(tick_ns, spin):
+    # the fall and the first bounce (a few tens of ms) within 1 s: the samples' specific force,
+    # rotated with the attitude at each stamp (the gyro's delta-angles), gravity added back, sums
+    # to B's velocity change, whether the impact spans two 20 ms samples or lies inside one
+    plant = _falling_spinning_rover(spin)
+    v0, phi = np.array(plant.y[[9, 10]]), plant.y[5]
     dv = np.zeros(2)
     peak = 0.0
-    for _ in range(50):                           # 1 s: the fall and the first bounce
-        phi0 = plant.y[5]
-        plant.step(0.0, False, TICK_NS)
-        _, (fx, fz) = plant.imu()
+    for _ in range(1_000_000_000 // tick_ns):
+        plant.step(0.0, False, tick_ns)
+        gyro, (fx, fz) = plant.imu()
+        gyro, fx, fz = gyro - plant.cfg.gyro.bias, fx - plant.cfg.accel.bias, fz - plant.cfg.accel.bias
+        dt = tick_ns / 1e9
+        phi += gyro * dt
         peak = max(peak, math.hypot(fx, fz))
-        phi = 0.5 * (phi0 + plant.y[5])
         c, s = math.cos(phi), math.sin(phi)
-        dv += np.array([c * fx - s * fz, s * fx + c * fz - plant.cfg.gravity_mps2]) * TICK_S
-    assert peak > 100 * plant.cfg.gravity_mps2, 'the impact was sampled'
+        dv += np.array([c * fx - s * fz, s * fx + c * fz - plant.cfg.gravity_mps2]) * dt
+    assert peak > 10 * plant.cfg.gravity_mps2, 'the impact was sampled'
     true_dv = np.array(plant.y[[9, 10]]) - v0
     assert np.linalg.norm(true_dv) > 0.02
-    # rotating each 20 ms sum at one mid attitude is the only approximation: 2 % of the change
-    assert np.linalg.norm(dv - true_dv) < 0.02 * np.linalg.norm(true_dv)
+    assert phi == pytest.approx(plant.y[5], abs=1e-12)                    # the delta-angles sum exactly
+    assert np.linalg.norm(dv - true_dv) < 1e-9 * np.linalg.norm(true_dv)   # and the delta-velocities
 
 
 def _hop(face, torque_nm: float, seed: int = 3, total_s: float = 150.0) -> tuple[float, float]:

@@ -924,8 +924,8 @@ class ThermalControllerCore:
         if self.state == S.CLOSE_BEFORE_LANDING:
             # closed: the landing itself at the fast rate; the flight to it and the bounce
             # flights after it are ballistic, coasting (the contact dynamics between them are
-            # not), up to the predicted touchdown: an impact inside a long sample is rotated into
-            # the world at the sample's mid attitude, off by the spin over half of it (dead reckoning).
+            # not), up to the predicted touchdown (the IMU's delta-velocity and delta-angle hold
+            # an impact inside a long sample exactly: dead reckoning).
             # Landed and still (motor off): it slides to a stop on the ground, settle_period_s
             if self._landed_still():
                 return max(fast, seconds_to_ns(c.settle_period_s))

@@ -19,9 +19,10 @@ rotated to the world with the estimated attitude and integrated with gravity add
 v_B += (R(theta) f + g) dt, reset to zero while the rover is still. At lift-off the system
 centre-of-mass velocity follows from the hinge kinematics (encoder):
 v_com = v_B + m_A / M (v_A - v_B), v_A - v_B = omega_B perp(u_B) - omega_A perp(u_A).
-The accelerometer sample is the mean specific force over the sample interval (a delta-velocity
-IMU, docs/ICD.md), so integrating it is exact across impacts shorter than a tick; it is rotated
-with the attitude at the middle of the interval.
+The IMU is a strapdown one (docs/ICD.md): the gyro sample is the mean rate over the sample
+interval (its delta-angle), the accelerometer's the mean specific force over it, given in B's
+frame at the sample's stamp; so the attitude propagates exactly, and the velocity too across an
+impact anywhere inside a tick, rotated with the attitude at the stamp.
 
 Position (`position_x_m`, the system centre of mass's x from the start point): dead reckoning
 through everything -- in flight the ballistic x = x_liftoff + v_x t; on the ground (bounces,
@@ -261,7 +262,9 @@ class AttitudeEstimatorCore:
                             hinge: tuple[float, float] | None) -> None:
         if self.phase != Phase.ON_GROUND and self.open_count != 1:
             return          # in flight, but the first open sample (it holds the lift-off) is integrated
-        fx, fz = rotate(self.x[0] - 0.5 * (gyro - self.x[1]) * dt, accel_b)
+        # a delta-velocity IMU: the sample's specific force is given in B's frame at its stamp
+        # (the attitude just propagated with the sample's delta-angle)
+        fx, fz = rotate(self.x[0], accel_b)
         self.v_b += np.array([fx, fz - self.cfg.gravity_mps2]) * dt
         hinge_rate = abs(hinge[1]) if hinge is not None else 0.0
         # the specific force is the ground's reaction alone: its size g (needs no attitude) and,

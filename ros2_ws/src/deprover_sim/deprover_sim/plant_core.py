@@ -7,11 +7,14 @@ simulated bodies (theta_R = angle of Body B; exposure from the real hinge angle,
 for the passive rover). `imu()`, `sun_sensor()`, `encoder()`, `thermometer()` and
 `contact_switches()` sample the onboard sensors with their noise and bias.
 
-The accelerometer reports the mean specific force over the interval since its previous sample
-(a delta-velocity IMU, boxcar-averaged): f = (1/dt) integral of R(phi_B)^T (a_B - g) dt, summed
-over the integrator's steps with each step's world-frame velocity change (exact) rotated at the
-step's mid attitude. A 30 ms corner impact between two 20 ms samples is thus measured in full;
-an instantaneous sample would alias it away.
+The IMU is a strapdown one (its own high-rate integration, as flight IMUs do): the gyro reports
+B's mean rate over the interval since its previous sample (the delta-angle over the interval),
+the accelerometer the mean specific force, integrated in an inertial frame and given in B's
+frame at the sample (a sculling-compensated delta-velocity): f = R(phi_B(t1))^T (1/dt) integral
+of (a_B - g) dt, summed over the integrator's steps from each step's world-frame velocity change
+(exact). A 30 ms corner impact between two 20 ms samples is thus measured in full (an
+instantaneous sample would alias it away), and an impact inside a 0.5 s sample needs no
+attitude from within it.
 
 Motor drive (`drive`): 'current' -- the H-bridge regulates current, so the duty is a fraction
 of the stall current and the torque follows it (a torque source; the default for the Table 2
@@ -46,7 +49,7 @@ from deprover_sim.thermal.model import (ThermalParams, absorbed_heat_scalar, exp
 CONTACT_SWITCH_M = 1e-6   # a corner closes its switch within 1 um of the ground
 MIN_STEP_S, MAX_FIRST_STEP_S = 1e-6, 1e-3   # first trial step of each tick (the integrator adapts)
 THERMAL_SUBSTEP_S = 1.0            # RK4 sub-step of the thermal model at a fixed attitude (error < 1e-9 K)
-RIGID_THERMAL_SUBSTEP_S = 0.02     # attitude sampling of a rigid ballistic stretch (as a 50 Hz tick)
+THERMAL_SAMPLE_S = 0.02            # the thermal model samples attitude and exposure at most this far apart (as a 50 Hz tick)
 SETTLED_HORIZON_S = 1.0            # rigid flight: the hinge's acceleration would not reach SETTLED_RADPS within this
 REST_HORIZON_S = 1.0               # at rest: the accelerations would not reach the rest limits within this
 
@@ -189,8 +192,9 @@ class PlantCore:
         # the paper's fixed environment and its absorbed heat of the attitude (None: an asteroid day)
         self._heat = None if cfg.day is not None else (cfg.thermal, absorbed_heat_scalar(cfg.thermal))
         self._thermal_mark(0.0, self.y)
-        self._dv_b = [0.0, 0.0]           # integral of B's specific force in B's frame since the last IMU sample [m/s]
+        self._dv_w = [0.0, 0.0]           # integral of B's specific force in the world frame since the last IMU sample [m/s]
         self._dv_t = 0.0                  # the time it covers [s]
+        self._gyro_phi = float(self.y[5])   # B's attitude at the last IMU sample [rad]
         self._imu_mark(0.0, self.y)
         sx, _, sz = cfg.thermal.sun_vector
         self.sun_angle_world = math.atan2(sz, sx)         # sun direction projected on X-Z
@@ -247,8 +251,9 @@ class PlantCore:
         the mechanical state is an equilibrium and only the thermal model advances; in free
         flight with no torque and the hinge still the rover is one rigid body (closed-form
         ballistic motion up to a touchdown inside the step); otherwise the contact DAE is
-        integrated. The thermal model follows every integrator step (midpoint attitude and
-        exposure), so a long tick and many short ones agree."""
+        integrated. The thermal model follows the integrator's steps (midpoint attitude and
+        exposure, at most THERMAL_SAMPLE_S apart, and at the tick's end), so a long tick and
+        many short ones agree."""
         self.duty = duty if math.isfinite(duty) else 0.0
         self.enable = bool(enable) and math.isfinite(duty)
         t0, t1 = self.t_s, (self.t_ns + dt_ns) / NS_PER_S
@@ -283,11 +288,13 @@ class PlantCore:
                     for i, z in enumerate(self.model.corner_heights(y_step)):
                         if z < CONTACT_SWITCH_M:
                             touched[i] = True
-                    self._thermal_to(t_step, y_step)
+                    if t_step - self._th_t >= THERMAL_SAMPLE_S:    # (the contact DAE's steps are ~1 ms)
+                        self._thermal_to(t_step, y_step)
                     self._imu_to(t_step, y_step)
 
                 res = self.dyn.integrate(t, y, t1, h0=self._h, on_step=on_step)
                 y = res.y
+                self._thermal_to(t1, y)
                 # the next tick starts with the step the error control proposed (the duty may
                 # change at the boundary: a too-long first step is rejected and retried)
                 self._h = max(MIN_STEP_S, res.h_next_s) if math.isfinite(res.h_next_s) else MAX_FIRST_STEP_S
@@ -385,7 +392,7 @@ class PlantCore:
 
     def _thermal_rigid(self, t0: float, y0: np.ndarray, t1: float) -> None:
         """Temperature over a rigid ballistic stretch: the attitude turns at the constant spin."""
-        n = max(1, math.ceil((t1 - t0) / RIGID_THERMAL_SUBSTEP_S))
+        n = max(1, math.ceil((t1 - t0) / THERMAL_SAMPLE_S))
         for k in range(1, n + 1):
             y = rigid_state(self.model, y0, (t1 - t0) * k / n)
             self._thermal_to(t0 + (t1 - t0) * k / n, y)
@@ -393,20 +400,16 @@ class PlantCore:
 
     # ---------------------------------------------------------------- accelerometer integral
     def _imu_mark(self, t: float, y: np.ndarray) -> None:
-        self._imu_t, self._imu_v, self._imu_phi = t, (float(y[9]), float(y[10])), float(y[5])
+        self._imu_t, self._imu_v = t, (float(y[9]), float(y[10]))
 
     def _imu_to(self, t: float, y: np.ndarray) -> None:
         """Add the specific force integral from the last mark to t: B's world velocity change
-        less gravity's, rotated into B's frame at the mid attitude."""
+        less gravity's (rotated into B's frame when sampled: `imu`)."""
         dt = t - self._imu_t
         if dt <= 0.0:
             return
-        fx = float(y[9]) - self._imu_v[0]
-        fz = float(y[10]) - self._imu_v[1] + self.cfg.gravity_mps2 * dt
-        phi = 0.5 * (self._imu_phi + float(y[5]))
-        c, s = math.cos(phi), math.sin(phi)
-        self._dv_b[0] += c * fx + s * fz
-        self._dv_b[1] += -s * fx + c * fz
+        self._dv_w[0] += float(y[9]) - self._imu_v[0]
+        self._dv_w[1] += float(y[10]) - self._imu_v[1] + self.cfg.gravity_mps2 * dt
         self._dv_t += dt
         self._imu_mark(t, y)
 
@@ -430,18 +433,23 @@ class PlantCore:
         return value + noise.bias + (noise.std * float(self.rng.standard_normal()) if noise.std > 0 else 0.0)
 
     def imu(self) -> tuple[float, tuple[float, float]]:
-        """Gyro rate about +Y [rad/s] and the accelerometer's specific force in B's frame (x, z),
-        the mean since the previous call (the instantaneous value before any step) [m/s^2]."""
+        """A strapdown IMU's sample since the previous call: the gyro's mean rate about +Y (its
+        delta-angle over the interval) [rad/s] and the mean specific force, integrated in an
+        inertial frame and given in B's frame at the sample (a sculling-compensated
+        delta-velocity over the interval) [m/s^2]; before any step, the instantaneous values.
+        So an impact inside a long sample needs no attitude from within it."""
         tr = self.truth
+        phi = float(self.y[5])
+        c, s = math.cos(phi), math.sin(phi)
         if self._dv_t > 0.0:
-            bx, bz = self._dv_b[0] / self._dv_t, self._dv_b[1] / self._dv_t
+            fx, fz = self._dv_w[0] / self._dv_t, self._dv_w[1] / self._dv_t
+            rate = (phi - self._gyro_phi) / self._dv_t
         else:
-            phi = tr.body_b[2]
             fx, fz = tr.accel_b_world[0], tr.accel_b_world[1] + self.cfg.gravity_mps2   # f = a - g
-            c, s = math.cos(phi), math.sin(phi)
-            bx, bz = c * fx + s * fz, -s * fx + c * fz
-        self._dv_b, self._dv_t = [0.0, 0.0], 0.0
-        return (self._noisy(tr.body_b[5], self.cfg.gyro),
+            rate = tr.body_b[5]
+        bx, bz = c * fx + s * fz, -s * fx + c * fz
+        self._dv_w, self._dv_t, self._gyro_phi = [0.0, 0.0], 0.0, phi
+        return (self._noisy(rate, self.cfg.gyro),
                 (self._noisy(bx, self.cfg.accel), self._noisy(bz, self.cfg.accel)))
 
     def environment(self, t_s: float) -> ThermalParams:
