@@ -8,7 +8,8 @@ import pytest
 from deprover_control.controller import ControllerConfig, Inputs, ThermalControllerCore
 from deprover_control.enums import ControllerStateId as S
 from deprover_control.enums import EventCode, HopMode, HopStart, Phase, RestingAttitude as R
-from deprover_control.traverse import FACE_DIRECTION, RangeCalibration, TraverseConfig, hop_range_m, plan_hop
+from deprover_control.traverse import (FACE_DIRECTION, RangeCalibration, SwingCalibration, TraverseConfig, hop_range_m,
+                                       plan_hop)
 from deprover_control.units import kelvin
 
 CFG = TraverseConfig()
@@ -261,3 +262,77 @@ def test_a_deployment_whose_smallest_hop_would_overshoot_further_holds():
     assert p.manoeuvre == 'hold' and p.torque_nm == 0.0
     p = plan_hop(CFG, R.UPSIDE_DOWN, -0.89, -0.89 - 0.6 * smallest, G, SAFE, start_x_m=0.0)
     assert p.manoeuvre == 'deploy_B' and p.torque_nm == CFG.min_torque_nm
+
+
+def test_a_side_swing_that_would_pass_the_target_is_made_gentler():
+    # a far-side swing at 3e-4 N m moved 0.228-0.234 m in the -1 m traverses (the prior, 0.23 m):
+    # 0.11 m short of the target it would end 0.12 m past it (seed 6 did: -0.889 -> -1.117 m), so
+    # the torque is cut in proportion to the 0.11 m it has to go
+    t = CFG.reposition_torque_nm
+    assert SwingCalibration(CFG).reach_m(R.FAR_SIDE, t) == pytest.approx(0.23)
+    p = plan_hop(CFG, R.FAR_SIDE, -0.89, -1.0, G, SAFE, start_x_m=0.0)
+    assert p.manoeuvre == 'side_swing'
+    assert p.torque_nm == pytest.approx(t * 0.11 / 0.23, rel=1e-9) and p.expected_dx_m == pytest.approx(-0.11)
+    # 0.3 m short the full swing does not reach the target: the torque stays
+    p = plan_hop(CFG, R.FAR_SIDE, -0.7, -1.0, G, SAFE, start_x_m=0.0)
+    assert p.torque_nm == t and p.expected_dx_m == pytest.approx(-0.23)
+    # never below the gentlest swing; a swing moving away (a +X traverse) is a face change: not cut
+    assert plan_hop(CFG, R.FAR_SIDE, -0.8, -0.91, G, SAFE, start_x_m=0.0).torque_nm == pytest.approx(
+        max(CFG.min_swing_torque_nm, t * 0.11 / 0.23))
+    assert plan_hop(CFG, R.FAR_SIDE, 0.89, 1.0, G, SAFE, start_x_m=0.0).torque_nm == t
+
+
+def test_a_side_swing_whose_gentlest_reach_would_end_further_from_the_target_holds():
+    # learnt: four far-side swings went 0.9 m at 3e-4 N m -> the reach at 3e-4 N m is
+    # 0.23^(2/6) 0.9^(4/6) = 0.571 m, at the gentlest 1.2e-4 N m 0.229 m: from 0.11 m short that
+    # would end 0.119 m past, further than now
+    cal = SwingCalibration(CFG)
+    for _ in range(4):
+        cal.update(R.FAR_SIDE, 'side_swing', CFG.reposition_torque_nm, -0.9)
+    assert cal.reach_m(R.FAR_SIDE, CFG.min_swing_torque_nm) == pytest.approx(0.2285, abs=5e-4)
+    p = plan_hop(CFG, R.FAR_SIDE, -0.89, -1.0, G, SAFE, start_x_m=0.0, swings=cal)
+    assert p.manoeuvre == 'hold' and p.torque_nm == 0.0 and 'side swing' in p.reason
+    # 0.2 m short the gentlest swing (0.2 / 0.571 x 3e-4 = 1.05e-4 N m is below it) ends 0.03 m
+    # past, within the tolerance: it swings at that
+    p = plan_hop(CFG, R.FAR_SIDE, -0.8, -1.0, G, SAFE, start_x_m=0.0, swings=cal)
+    assert p.manoeuvre == 'side_swing' and p.torque_nm == CFG.min_swing_torque_nm
+
+
+def test_a_side_swings_reach_is_learnt_from_the_swings_flown_off_that_face():
+    cal = SwingCalibration(CFG)
+    t = CFG.reposition_torque_nm
+    for _ in range(2):                           # two far-side swings went 0.1 m at 3e-4 N m
+        cal.update(R.FAR_SIDE, 'side_swing', t, -0.1)
+    w = CFG.range_gain_weight
+    assert cal.reach_m(R.FAR_SIDE, t) == pytest.approx(math.exp((w * math.log(0.23) + 2 * math.log(0.1)) / (w + 2)))
+    assert cal.reach_m(R.FAR_SIDE, 3 * t) == pytest.approx(3 * cal.reach_m(R.FAR_SIDE, t)), 'proportional to T'
+    assert cal.reach_m(R.HINGE_SIDE, t) == pytest.approx(CFG.hinge_side_swing_reach_m), 'each face its own'
+    cal.update(R.HINGE_SIDE, 'side_swing', 3 * t, +0.059)    # tipped +X onto another face: not a reach
+    cal.update(R.FAR_SIDE, 'deploy_B', t, -0.5)              # not a swing
+    assert cal.logs[R.HINGE_SIDE] == [] and len(cal.logs[R.FAR_SIDE]) == 2
+    # learnt (weight 2 + 2 swings): sqrt(0.23 x 0.1) = 0.152 m; 0.15 m short the full swing does
+    # not pass the target (with the prior's 0.23 m it would, and was made gentler)
+    assert cal.reach_m(R.FAR_SIDE, t) == pytest.approx(math.sqrt(0.23 * 0.1), rel=1e-12)
+    assert plan_hop(CFG, R.FAR_SIDE, -0.848, -1.0, G, SAFE, start_x_m=0.0, swings=cal).torque_nm == t
+    assert plan_hop(CFG, R.FAR_SIDE, -0.848, -1.0, G, SAFE, start_x_m=0.0).torque_nm < t
+    assert plan_hop(CFG, R.FAR_SIDE, -0.93, -1.0, G, SAFE, start_x_m=0.0, swings=cal).manoeuvre == 'at_target'
+
+
+def test_the_controller_learns_a_side_swings_reach_from_the_dead_reckoning():
+    core = _core()
+    c = ControllerConfig()
+    _ground(core, 20_000_000, R.FAR_SIDE, position_x_m=-0.3)
+    assert core.request_hop(HopMode.TRAVERSE, 0.0, 0.0, int(HopStart.WHEN_SETTLED), key='g1', target_x_m=-1.0)[0]
+    out = _ground(core, 40_000_000, R.FAR_SIDE, position_x_m=-0.3)
+    assert out.state == S.HOP and core.hop_torque == pytest.approx(CFG.reposition_torque_nm)
+    t = 60_000_000
+    core.tick(Inputs(t, attitude_rad=0.0, rate_radps=0.0, phase=Phase.IN_FLIGHT, hinge_rad=0.0,
+                     time_to_landing_s=100.0, time_since_liftoff_s=0.0, resting=R.UNKNOWN, position_x_m=-0.3))
+    t += 20_000_000
+    end = t + int((c.settle_s + c.resting_wait_s) * 1e9) + 200_000_000
+    while t < end and core.state != S.CLOSED:
+        core.temperature(t, kelvin(30.0))
+        _ground(core, t, R.FAR_SIDE, position_x_m=-0.45)
+        t += 20_000_000
+    assert core.state == S.CLOSED
+    assert core.swing_reach.logs[R.FAR_SIDE] == [pytest.approx(math.log(0.15 / CFG.reposition_torque_nm))]

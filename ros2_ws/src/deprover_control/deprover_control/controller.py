@@ -32,7 +32,8 @@ from deprover_control.enums import EventCode, HopMode, HopStart, MotorMode, Opco
 from deprover_control.events import CoreEvent
 from deprover_control.params import DEG, DEGC, DELTA_DEGC, ConfigError, check_fields, spec
 from deprover_control.resting import MANOEUVRE_BY_FACE
-from deprover_control.traverse import CHANGES_FACE, MANOEUVRES, RangeCalibration, TraverseConfig, plan_hop
+from deprover_control.traverse import (CHANGES_FACE, MANOEUVRES, RangeCalibration, SwingCalibration, TraverseConfig,
+                                       plan_hop)
 from deprover_control.rover import RoverDescription
 from deprover_control.thermal_law import (POLICIES, LawConfig, RadiatorModel, ThermostatConfig, decide,
                                           switch_distance, thermostat_decide, thermostat_switch_distance)
@@ -336,8 +337,10 @@ class ThermalControllerCore:
         self._last_plan: tuple[RestingAttitude, str, float] | None = None   # last traverse plan: face, manoeuvre, x
         self._retries = 0                       # swings in a row that left the face and x as they were
         self.range_gains = RangeCalibration(cfg.traverse)   # deployments' range over their law's, learnt
+        self.swing_reach = SwingCalibration(cfg.traverse)   # side swings' displacement per N m, learnt
         self._traverse_start: tuple[float, float] | None = None   # (x where the traverse began, its target)
-        self._flying_plan: tuple[str, float, float] | None = None   # (manoeuvre, law dx, x at its start)
+        # (manoeuvre, law dx, x at its start, face, torque) of the traverse hop being flown
+        self._flying_plan: tuple[str, float, float, RestingAttitude, float] | None = None
         self.trend = TemperatureTrend(cfg.thermal_trend_s)    # resting closed: the thermal-hop trigger
         self.thermal_hops_started = 0
         self._thermal_key: object | None = None  # key of the thermal hop being flown
@@ -371,8 +374,9 @@ class ThermalControllerCore:
         speed = math.hypot(*self.liftoff_v) if all(map(math.isfinite, self.liftoff_v)) else math.nan
         self._pending_hop = HopOutcome(success, flight, speed, self.position_x, reason)
         if self._flying_plan is not None and self.touchdown_ns is not None:     # it flew and landed
-            manoeuvre, law_dx, x0 = self._flying_plan
+            manoeuvre, law_dx, x0, face, torque = self._flying_plan
             self.range_gains.update(manoeuvre, law_dx, self.position_x - x0)
+            self.swing_reach.update(face, manoeuvre, torque, self.position_x - x0)
         self._flying_plan = None
         self._finished, self.active = self.active, None
         self._event(Severity.ACTIVITY_HI, EventCode.HOP_FINISHED, f'hop finished: {reason}', success=float(success),
@@ -536,9 +540,10 @@ class ThermalControllerCore:
                 self._last_plan, self._retries = None, 0
             self._retries = self._retries + 1 if self._stuck(face, head.target_x_m) else 0
             plan = plan_hop(self.cfg.traverse, face, self.position_x, head.target_x_m, self.cfg.rover.gravity_mps2,
-                            self.traverse_safe_torque_nm(), self._retries, self.range_gains, self._traverse_start[0])
+                            self.traverse_safe_torque_nm(), self._retries, self.range_gains, self._traverse_start[0],
+                            self.swing_reach)
             self._last_plan = (face, plan.manoeuvre, self.position_x)
-            self._flying_plan = (plan.manoeuvre, plan.law_dx_m, self.position_x)
+            self._flying_plan = (plan.manoeuvre, plan.law_dx_m, self.position_x, face, plan.torque_nm)
             if plan.torque_nm <= 0.0:              # arrived (or holding): the goal ends without a hop
                 self._flying_plan = None
                 self._pending_hop = HopOutcome(True, 0.0, 0.0, self.position_x, plan.reason)

@@ -16,7 +16,10 @@ The planner:
     remaining distance, with the range of the law's flight times a range gain (the bounces and
     the slide after it; a prior, then learnt from the hops flown: RangeCalibration), within
     [min, max] and under the escape speed;
-  * a side (no speed law): a side swing at the small reposition torque (toward -X);
+  * a side (no speed law): a side swing at the small reposition torque (toward -X); toward the
+    target, one whose expected reach (a prior, then learnt from the swings flown off that face:
+    SwingCalibration) would pass the target is made gentler in proportion, down to
+    min_swing_torque_nm, and if even that would end further from the target than now: hold;
   * the face moves away from the target (or is unknown): a reposition swing at that torque, to
     change the face;
   * a side or reposition swing that left the rover on the same face without gaining
@@ -76,6 +79,14 @@ class TraverseConfig:
     aim_fraction: float = spec(0.5, 'aim at this fraction of the remaining distance (an overshoot may need a '
                                'change of face to undo)', lo=0.0, hi=1.0, lo_open=True)
     tolerance_m: float = spec(0.1, 'within this of the target: arrived', 'm', lo=0.0, lo_open=True)
+    far_side_swing_reach_m: float = spec(0.23, 'a side swing off the far side at reposition_torque_nm: the prior of '
+                                         'its displacement (measured 0.228-0.234 m in the -1 m traverses)', 'm',
+                                         lo=0.0, lo_open=True)
+    min_swing_torque_nm: float = spec(1.2e-4, 'the gentlest side swing (a swing whose expected reach would pass '
+                                      'the target is made gentler, down to this; 1.2e-4 N m still lifted the rover '
+                                      'off every face in `deprover manoeuvres`)', 'N m', lo=0.0, lo_open=True)
+    hinge_side_swing_reach_m: float = spec(0.02, 'the same off the hinge side (measured 0.022-0.024 m: it creeps)',
+                                           'm', lo=0.0, lo_open=True)
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -89,7 +100,8 @@ class TraverseConfig:
 class TraversePlan:
     torque_nm: float             # 0: no hop
     manoeuvre: str               # 'at_target', 'hold', 'deploy_A', 'deploy_B', 'side_swing', 'reposition'
-    expected_dx_m: float         # the speed law's flight range times the range gain (NaN for a swing) [m]
+    expected_dx_m: float         # the speed law's flight range times the range gain; a side swing: its
+                                 # learnt reach; NaN for a reposition swing [m]
     reason: str
     law_dx_m: float = math.nan   # the speed law's flight range alone [m]
 
@@ -124,6 +136,41 @@ class RangeCalibration:
         self.logs[manoeuvre].append(math.log(min(hi, max(lo, actual_dx_m / law_dx_m))))
 
 
+class SwingCalibration:
+    """Each side's swing displacement per unit torque, learnt from the swings flown off it: the
+    geometric mean of |dx| / T with the prior (far_side_swing_reach_m or hinge_side_swing_reach_m
+    at reposition_torque_nm) counted as `range_gain_weight` swings (pure). A swing has no speed
+    law: its displacement is taken proportional to the torque (the first-order model) and learnt
+    only from swings off the same face. Only swings that moved the face's way (-X) count (a harder
+    swing off the hinge side can tip the rover +X onto another face: no reach to learn from it)."""
+
+    SIDES = (RestingAttitude.HINGE_SIDE, RestingAttitude.FAR_SIDE)
+
+    def __init__(self, cfg: TraverseConfig) -> None:
+        self.cfg = cfg
+        self.logs: dict[RestingAttitude, list[float]] = {face: [] for face in self.SIDES}
+
+    def prior_per_nm(self, face: RestingAttitude) -> float:
+        """The prior displacement per unit torque of a swing off `face` [m/(N m)]."""
+        reach = {RestingAttitude.HINGE_SIDE: self.cfg.hinge_side_swing_reach_m,
+                 RestingAttitude.FAR_SIDE: self.cfg.far_side_swing_reach_m}[face]
+        return reach / self.cfg.reposition_torque_nm
+
+    def reach_m(self, face: RestingAttitude, torque_nm: float) -> float:
+        """The expected displacement magnitude of a swing off `face` at torque_nm [m]."""
+        w, logs = self.cfg.range_gain_weight, self.logs[face]
+        prior = math.log(self.prior_per_nm(face))
+        log_per_nm = prior if w + len(logs) == 0 else (w * prior + sum(logs)) / (w + len(logs))
+        return math.exp(log_per_nm) * torque_nm
+
+    def update(self, face: RestingAttitude, manoeuvre: str, torque_nm: float, actual_dx_m: float) -> None:
+        """A swing ended: the face it started from, its torque [N m], the dead-reckoned displacement [m]."""
+        if (manoeuvre != 'side_swing' or face not in self.logs or not math.isfinite(actual_dx_m)
+                or not torque_nm > 0.0 or FACE_DIRECTION[face] * actual_dx_m <= 0.0):
+            return
+        self.logs[face].append(math.log(abs(actual_dx_m) / torque_nm))
+
+
 def hop_range_m(speed_per_sqrt_torque: float, angle_rad: float, torque_nm: float, gravity_mps2: float) -> float:
     """Ballistic range of a hop by the speed law: c^2 T sin(2 alpha) / g [m]."""
     return speed_per_sqrt_torque ** 2 * torque_nm * math.sin(2.0 * angle_rad) / gravity_mps2
@@ -131,11 +178,12 @@ def hop_range_m(speed_per_sqrt_torque: float, angle_rad: float, torque_nm: float
 
 def plan_hop(cfg: TraverseConfig, face: RestingAttitude, x_m: float, target_x_m: float, gravity_mps2: float,
              max_safe_torque_nm: float, retries: int = 0, gains: RangeCalibration | None = None,
-             start_x_m: float = math.nan) -> TraversePlan:
+             start_x_m: float = math.nan, swings: SwingCalibration | None = None) -> TraversePlan:
     """The next hop toward target_x_m from x_m, resting on `face` (max_safe_torque_nm: the
     escape-speed guard's limit; retries: swings from this face in a row that left it on this face
     without min_progress_m toward the target, each raising the next swing's torque by retry_gain; gains: the learnt range gains,
-    else the priors; start_x_m: where the traverse began, NaN if unknown) [SI]."""
+    else the priors; start_x_m: where the traverse began, NaN if unknown; swings: the side swings'
+    learnt reach, else the priors) [SI]."""
     remaining = target_x_m - x_m
     if abs(remaining) <= cfg.tolerance_m:
         return TraversePlan(0.0, 'at_target', 0.0, f'at the target: x = {x_m:+.3f} m, target {target_x_m:+.3f} m')
@@ -163,7 +211,17 @@ def plan_hop(cfg: TraverseConfig, face: RestingAttitude, x_m: float, target_x_m:
     toward = direction * remaining > 0
     torque = min(cfg.reposition_torque_nm * cfg.retry_gain ** min(retries, 20), cfg.max_reposition_torque_nm, top)
     if face in (RestingAttitude.HINGE_SIDE, RestingAttitude.FAR_SIDE):
-        return TraversePlan(torque, 'side_swing', math.nan,
+        reach = swings or SwingCalibration(cfg)
+        if toward and reach.reach_m(face, torque) > abs(remaining):
+            # the swing would pass the target: the torque whose expected reach is the remaining
+            # distance (the reach taken proportional to the torque), not below the gentlest swing
+            torque = min(torque, max(cfg.min_swing_torque_nm, torque * abs(remaining) / reach.reach_m(face, torque)))
+        expected = direction * reach.reach_m(face, torque)
+        if toward and abs(remaining - expected) >= abs(remaining):
+            return TraversePlan(0.0, 'hold', 0.0, f'hold: a side swing off {face.name} ({torque:.3g} N m, '
+                                                  f'{expected:+.3f} m expected) would end further from the target '
+                                                  f'than {remaining:+.3f} m')
+        return TraversePlan(torque, 'side_swing', expected,
                             f'side_swing ({face.name}: moves {"toward" if toward else "away from"} the target, '
                             f'no speed law): {torque:.3g} N m')
     why = 'the face is unknown' if direction == 0 else 'its manoeuvres move away from the target'
