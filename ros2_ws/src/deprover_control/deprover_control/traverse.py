@@ -82,11 +82,11 @@ class TraverseConfig:
     far_side_swing_reach_m: float = spec(0.23, 'a side swing off the far side at reposition_torque_nm: the prior of '
                                          'its displacement (measured 0.228-0.234 m in the -1 m traverses)', 'm',
                                          lo=0.0, lo_open=True)
+    hinge_side_swing_reach_m: float = spec(0.02, 'the same off the hinge side (measured 0.022-0.024 m: it creeps)',
+                                           'm', lo=0.0, lo_open=True)
     min_swing_torque_nm: float = spec(1.2e-4, 'the gentlest side swing (a swing whose expected reach would pass '
                                       'the target is made gentler, down to this; 1.2e-4 N m still lifted the rover '
                                       'off every face in `deprover manoeuvres`)', 'N m', lo=0.0, lo_open=True)
-    hinge_side_swing_reach_m: float = spec(0.02, 'the same off the hinge side (measured 0.022-0.024 m: it creeps)',
-                                           'm', lo=0.0, lo_open=True)
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -101,7 +101,7 @@ class TraversePlan:
     torque_nm: float             # 0: no hop
     manoeuvre: str               # 'at_target', 'hold', 'deploy_A', 'deploy_B', 'side_swing', 'reposition'
     expected_dx_m: float         # the speed law's flight range times the range gain; a side swing: its
-                                 # learnt reach; NaN for a reposition swing [m]
+                                 # expected reach (SwingCalibration); NaN for a reposition swing [m]
     reason: str
     law_dx_m: float = math.nan   # the speed law's flight range alone [m]
 
