@@ -264,18 +264,20 @@ def test_a_deployment_whose_smallest_hop_would_overshoot_further_holds():
     assert p.manoeuvre == 'deploy_B' and p.torque_nm == CFG.min_torque_nm
 
 
-def test_a_side_swing_that_would_pass_the_target_is_made_gentler():
+def test_a_side_swing_that_would_end_past_the_window_is_made_gentler():
     # a far-side swing at 3e-4 N m moved 0.228-0.234 m in the -1 m traverses (the prior, 0.23 m):
-    # 0.11 m short of the target it would end 0.12 m past it (seed 6 did: -0.889 -> -1.117 m), so
-    # the torque is cut in proportion to the 0.11 m it has to go
+    # 0.11 m short of the target it would end 0.12 m past it, outside the 0.1 m window (seed 6
+    # did: -0.889 -> -1.117 m), so the torque is cut in proportion to the 0.11 m it has to go
     t = CFG.reposition_torque_nm
     assert SwingCalibration(CFG).reach_m(R.FAR_SIDE, t) == pytest.approx(0.23)
     p = plan_hop(CFG, R.FAR_SIDE, -0.89, -1.0, G, SAFE, start_x_m=0.0)
     assert p.manoeuvre == 'side_swing'
     assert p.torque_nm == pytest.approx(t * 0.11 / 0.23, rel=1e-9) and p.expected_dx_m == pytest.approx(-0.11)
-    # 0.3 m short the full swing does not reach the target: the torque stays
-    p = plan_hop(CFG, R.FAR_SIDE, -0.7, -1.0, G, SAFE, start_x_m=0.0)
-    assert p.torque_nm == t and p.expected_dx_m == pytest.approx(-0.23)
+    # 0.3 m short the full swing does not reach the target, 0.15 m short it ends 0.08 m past,
+    # inside the window: the torque its reach was measured at stays
+    for x in (-0.7, -0.85):
+        p = plan_hop(CFG, R.FAR_SIDE, x, -1.0, G, SAFE, start_x_m=0.0)
+        assert p.torque_nm == t and p.expected_dx_m == pytest.approx(-0.23)
     # never below the gentlest swing; a swing moving away (a +X traverse) is a face change: not cut
     assert plan_hop(CFG, R.FAR_SIDE, -0.8, -0.91, G, SAFE, start_x_m=0.0).torque_nm == pytest.approx(
         max(CFG.min_swing_torque_nm, t * 0.11 / 0.23))
@@ -310,11 +312,11 @@ def test_a_side_swings_reach_is_learnt_from_the_swings_flown_off_that_face():
     cal.update(R.HINGE_SIDE, 'side_swing', 3 * t, +0.059)    # tipped +X onto another face: not a reach
     cal.update(R.FAR_SIDE, 'deploy_B', t, -0.5)              # not a swing
     assert cal.logs[R.HINGE_SIDE] == [] and len(cal.logs[R.FAR_SIDE]) == 2
-    # learnt (weight 2 + 2 swings): sqrt(0.23 x 0.1) = 0.152 m; 0.15 m short the full swing does
-    # not pass the target (with the prior's 0.23 m it would, and was made gentler)
+    # learnt (weight 2 + 2 swings): sqrt(0.23 x 0.1) = 0.152 m; 0.12 m short the full swing now
+    # ends 0.03 m past, inside the window (with the prior's 0.23 m: 0.11 m past, made gentler)
     assert cal.reach_m(R.FAR_SIDE, t) == pytest.approx(math.sqrt(0.23 * 0.1), rel=1e-12)
-    assert plan_hop(CFG, R.FAR_SIDE, -0.848, -1.0, G, SAFE, start_x_m=0.0, swings=cal).torque_nm == t
-    assert plan_hop(CFG, R.FAR_SIDE, -0.848, -1.0, G, SAFE, start_x_m=0.0).torque_nm < t
+    assert plan_hop(CFG, R.FAR_SIDE, -0.88, -1.0, G, SAFE, start_x_m=0.0, swings=cal).torque_nm == t
+    assert plan_hop(CFG, R.FAR_SIDE, -0.88, -1.0, G, SAFE, start_x_m=0.0).torque_nm < t
     assert plan_hop(CFG, R.FAR_SIDE, -0.93, -1.0, G, SAFE, start_x_m=0.0, swings=cal).manoeuvre == 'at_target'
 
 

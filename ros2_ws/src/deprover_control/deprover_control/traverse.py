@@ -18,8 +18,9 @@ The planner:
     [min, max] and under the escape speed;
   * a side (no speed law): a side swing at the small reposition torque (toward -X); toward the
     target, one whose expected reach (a prior, then learnt from the swings flown off that face:
-    SwingCalibration) would pass the target is made gentler in proportion, down to
-    min_swing_torque_nm, and if even that would end further from the target than now: hold;
+    SwingCalibration) would end past the tolerance window is made gentler in proportion to the
+    distance left, down to min_swing_torque_nm, and if even that would end further from the
+    target than now: hold;
   * the face moves away from the target (or is unknown): a reposition swing at that torque, to
     change the face;
   * a side or reposition swing that left the rover on the same face without gaining
@@ -84,8 +85,8 @@ class TraverseConfig:
                                          lo=0.0, lo_open=True)
     hinge_side_swing_reach_m: float = spec(0.02, 'the same off the hinge side (measured 0.022-0.024 m: it creeps)',
                                            'm', lo=0.0, lo_open=True)
-    min_swing_torque_nm: float = spec(1.2e-4, 'the gentlest side swing (a swing whose expected reach would pass '
-                                      'the target is made gentler, down to this; 1.2e-4 N m still lifted the rover '
+    min_swing_torque_nm: float = spec(1.2e-4, 'the gentlest side swing (a swing expected to end past the '
+                                      'tolerance window is made gentler, down to this; 1.2e-4 N m still lifted the rover '
                                       'off every face in `deprover manoeuvres`)', 'N m', lo=0.0, lo_open=True)
 
     def __post_init__(self) -> None:
@@ -212,9 +213,10 @@ def plan_hop(cfg: TraverseConfig, face: RestingAttitude, x_m: float, target_x_m:
     torque = min(cfg.reposition_torque_nm * cfg.retry_gain ** min(retries, 20), cfg.max_reposition_torque_nm, top)
     if face in (RestingAttitude.HINGE_SIDE, RestingAttitude.FAR_SIDE):
         reach = swings or SwingCalibration(cfg)
-        if toward and reach.reach_m(face, torque) > abs(remaining):
-            # the swing would pass the target: the torque whose expected reach is the remaining
-            # distance (the reach taken proportional to the torque), not below the gentlest swing
+        if toward and reach.reach_m(face, torque) - abs(remaining) > cfg.tolerance_m:
+            # the swing would end past the window: the torque whose expected reach is the remaining
+            # distance (the reach taken proportional to the torque), not below the gentlest swing;
+            # one that ends inside keeps its torque (the one its reach was measured at)
             torque = min(torque, max(cfg.min_swing_torque_nm, torque * abs(remaining) / reach.reach_m(face, torque)))
         expected = direction * reach.reach_m(face, torque)
         if toward and abs(remaining - expected) >= abs(remaining):
