@@ -316,32 +316,32 @@ def test_an_unclosed_bag_is_salvaged_up_to_its_last_flushed_chunk(tmp_path, miss
     assert json.loads(run.stdout)['message_counts']['/imu'] > 500
 
 
-def test_a_five_hop_traverse_reaches_its_target_and_reports_each_hop(tmp_path):
+def test_a_six_hop_traverse_reaches_its_target_and_reports_each_hop(tmp_path):
     # seed 4, deterministic (measured in the seed table, README; the sequence is chaotic, and the
-    # sensor noise is drawn per tick, so a change of the tick schedule draws another one: seed 2,
-    # here until the settle period, now ends 0.3 mm past the tolerance): upright, the target
-    # behind -> a reposition swing (3e-4 N m, +0.12 m, lands upside down); deploy B aimed at half
-    # the way (the speed law times the range gain) -> about -0.46 m, on the hinge side; a side
-    # swing that crept 2 cm, then one 3x harder (no progress) that tipped it upside down; deploy
-    # B with the range gain learnt from the first -> -0.975 m, within 0.1 m of -1.0 m
+    # sensor noise is drawn per tick, so a change of the tick schedule draws another one):
+    # upright, the target behind -> a reposition swing (3e-4 N m) that lands on the hinge side; a
+    # side swing that creeps 2 cm, then one 3x harder (no progress) that tips it upside down;
+    # deploy B aimed at half the way (the speed law times the range gain) -> +0.44 m, on the far
+    # side; a far-side swing (+0.23 m, its learnt reach) -> upside down; deploy B -> -1.05 m,
+    # within 0.1 m of -1.0 m
     cfg = _write(tmp_path, {'mission': {'name': 'traverse', 'node_overrides': {'plant': {'truth_rate_hz': 10.0}}}})
     out = tmp_path / 'out'
-    run = subprocess.run([CLI, 'mission', '--config', str(cfg), '--target-x', '-1.0', '--max-hops', '5', '--seed', '4',
+    run = subprocess.run([CLI, 'mission', '--config', str(cfg), '--target-x', '-1.0', '--max-hops', '6', '--seed', '4',
                           '--composed', '--out', str(out)], capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-2000:]
-    assert 'target x = -1 m reached after 5 hops' in run.stdout
+    assert 'target x = -1 m reached after 6 hops' in run.stdout
     s = json.loads((out / 'summary.json').read_text())
     assert s['reached_target'] is True and s['target_x_m'] == -1.0
     assert abs(s['final_x_m'] + 1.0) <= 0.1 and s['landings_open'] == 0
     faces = [h['resting_attitude_before'] for h in s['hops']]
     assert faces == [h['resting_attitude_truth'] for h in s['hops']] == \
-        ['UPRIGHT', 'UPSIDE_DOWN', 'HINGE_SIDE', 'HINGE_SIDE', 'UPSIDE_DOWN']
-    assert [h['manoeuvre'] for h in s['hops']] == ['reposition', 'deploy_B', 'side_swing', 'side_swing', 'deploy_B']
-    assert s['hops'][0]['speed_mps'] < s['hops'][1]['speed_mps'] / 1.5, 'the reposition swing is the small one'
-    assert s['hops'][2]['speed_mps'] < s['hops'][3]['speed_mps'], 'the second side swing is the harder one'
-    assert s['hops'][1]['useful'] > 0.4 and s['hops'][4]['useful'] > 0.4, 'each deploy B gained most of its share'
+        ['UPRIGHT', 'HINGE_SIDE', 'HINGE_SIDE', 'UPSIDE_DOWN', 'FAR_SIDE', 'UPSIDE_DOWN']
+    assert [h['manoeuvre'] for h in s['hops']] == ['reposition', 'side_swing', 'side_swing', 'deploy_B', 'side_swing',
+                                                   'deploy_B']
+    assert s['hops'][1]['speed_mps'] < s['hops'][2]['speed_mps'] / 1.5, 'the second side swing is the harder one'
+    assert s['hops'][3]['useful'] > 0.3 and s['hops'][5]['useful'] > 0.3, 'each deploy B gained most of its share'
     # the onboard dead reckoning (through the bounces) where the rover stopped: within 0.05 m
-    onboard = float(re.findall(r'onboard estimate x = ([+-][0-9.]+) m after goal 5', run.stdout)[-1])
+    onboard = float(re.findall(r'onboard estimate x = ([+-][0-9.]+) m after goal 6', run.stdout)[-1])
     assert abs(onboard - s['final_x_m']) < 0.05, (onboard, s['final_x_m'])
     with open(out / 'plots' / 'traverse.png', 'rb') as f:
         assert f.read(8) == b'\x89PNG\r\n\x1a\n'

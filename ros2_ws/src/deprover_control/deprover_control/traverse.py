@@ -75,7 +75,8 @@ class TraverseConfig:
                              lo=1.0, hi=10.0)
     deploy_a_range_gain: float = spec(2.5, 'deploy A: prior of its whole displacement (flight and bounces) over '
                                       'the speed law\'s flight range (docs/manoeuvres.md)', lo=0.1, hi=20.0)
-    deploy_b_range_gain: float = spec(1.4, 'deploy B: the same prior', lo=0.1, hi=20.0)
+    deploy_b_range_gain: float = spec(2.8, 'deploy B: the same prior (the geometric mean of the first deploy B of '
+                                      'seeds 11-30, 3.5-3.6e-4 N m: 1.8-3.5; docs/manoeuvres.md)', lo=0.1, hi=20.0)
     range_gain_weight: float = spec(2.0, 'the priors count as this many hops against the hops flown', lo=0.0)
     aim_fraction: float = spec(0.5, 'aim at this fraction of the remaining distance (an overshoot may need a '
                                'change of face to undo)', lo=0.0, hi=1.0, lo_open=True)
