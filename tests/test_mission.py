@@ -145,15 +145,16 @@ def test_replay_of_the_unchanged_controller_reports_no_difference(mission):
     run = subprocess.run([CLI, 'replay', str(out / 'bag'), '--json'], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stdout + run.stderr
     report = json.loads(run.stdout)
-    assert not report['differs'] and report['commands_compared'] > 1000   # one hop: ~1450 ticks multi-rate
+    assert not report['differs'] and report['commands_compared'] > 600   # one hop: ~900 ticks multi-rate
     assert report['max_attitude_diff_rad'] == 0.0
 
 
 def test_replay_with_a_changed_threshold_reports_a_difference(mission):
     _, out = mission
-    # 47 deg past the recorded 73 deg: the law switches at least a flight tick earlier (at 0.5 s
-    # ticks the spin turns ~17 deg a tick, so a change of a few deg can fall between two ticks)
-    run = subprocess.run([CLI, 'replay', str(out / 'bag'), '--json', '--set', 'theta_th1_deg=120.0'],
+    # 7 deg past the recorded 73 deg: the replayed controller schedules its ticks at another
+    # switch (the control period is compared too: at 0.5 s flight ticks the spin turns ~17 deg a
+    # tick, so the state alone could change at the same recorded tick)
+    run = subprocess.run([CLI, 'replay', str(out / 'bag'), '--json', '--set', 'theta_th1_deg=80.0'],
                          capture_output=True, text=True, timeout=120)
     assert run.returncode == 1
     report = json.loads(run.stdout)
@@ -162,9 +163,10 @@ def test_replay_with_a_changed_threshold_reports_a_difference(mission):
 
 def _start_mission(tmp: Path) -> tuple[subprocess.Popen, Path]:
     out = tmp / 'out'
-    # long enough in sim time that the graph still runs when it is killed (1 hop: ~15 s wall)
-    doc = {'mission': dict(SHORT['mission'], duration_s=3000.0)}
-    proc = subprocess.Popen([CLI, 'mission', '--config', str(_write(tmp, doc)), '--out', str(out)],
+    # paced to the wall clock (--realtime): the graph surely still runs when it is looked at and
+    # killed seconds later (in lockstep, 3000 s of sim time with 5 s rest ticks took under 15 s)
+    doc = {'mission': dict(SHORT['mission'], duration_s=300.0)}
+    proc = subprocess.Popen([CLI, 'mission', '--config', str(_write(tmp, doc)), '--out', str(out), '--realtime'],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
     return proc, out
 
@@ -321,8 +323,8 @@ def test_a_six_hop_traverse_reaches_its_target_and_reports_each_hop(tmp_path):
     # sensor noise is drawn per tick, so a change of the tick schedule draws another one):
     # upright, the target behind -> a reposition swing (3e-4 N m) that lands on the hinge side; a
     # side swing that creeps 2 cm, then one 3x harder (no progress) that tips it upside down;
-    # deploy B aimed at half the way (the speed law times the range gain) -> +0.44 m, on the far
-    # side; a far-side swing (+0.23 m, its learnt reach) -> upside down; deploy B -> -1.05 m,
+    # deploy B aimed at half the way (the speed law times the range gain) -> +0.42 m, on the far
+    # side; a far-side swing (+0.23 m, its learnt reach) -> upside down; deploy B -> -1.04 m,
     # within 0.1 m of -1.0 m
     cfg = _write(tmp_path, {'mission': {'name': 'traverse', 'node_overrides': {'plant': {'truth_rate_hz': 10.0}}}})
     out = tmp_path / 'out'

@@ -1049,3 +1049,10 @@ def test_now_and_at_time_goals_do_not_wait_for_the_face(start):
     assert ok, why
     states = [r.ground(resting=RestingAttitude.UNKNOWN).state for _ in range(3)]
     assert S.HOP in states[:2], states
+
+
+def test_the_flight_hold_torque_may_not_exceed_the_lid_loops_torque_limit():
+    from deprover_control.params import ConfigError
+    ControllerConfig(flight_hold_torque_nm=ControllerConfig().lid_torque_nm)          # at the limit: fine
+    with pytest.raises(ConfigError, match='flight_hold_torque_nm = 0.006 is outside the allowed range'):
+        ControllerConfig(flight_hold_torque_nm=6e-3)

@@ -45,7 +45,7 @@ def _falling_spinning_rover(spin_radps: float) -> PlantCore:
                          ids=['20 ms', '20 ms spinning', 'one 1 s sample spinning'])
 def test_the_imu_measures_a_whole_impact_inside_a_sample_exactly(tick_ns, spin):
     # the fall and the first bounce (a few tens of ms) within 1 s: the samples' specific force,
-    # rotated with the attitude at each stamp (the gyro's delta-angles), gravity added back, sums
+    # rotated with the attitude at each stamp (the gyro's integrated angle), gravity added back, sums
     # to B's velocity change, whether the impact spans two 20 ms samples or lies inside one
     plant = _falling_spinning_rover(spin)
     v0, phi = np.array(plant.y[[9, 10]]), plant.y[5]
@@ -53,10 +53,11 @@ def test_the_imu_measures_a_whole_impact_inside_a_sample_exactly(tick_ns, spin):
     peak = 0.0
     for _ in range(1_000_000_000 // tick_ns):
         plant.step(0.0, False, tick_ns)
-        gyro, (fx, fz) = plant.imu()
-        gyro, fx, fz = gyro - plant.cfg.gyro.bias, fx - plant.cfg.accel.bias, fz - plant.cfg.accel.bias
+        angle0 = plant.imu_angle_rad
+        _, (fx, fz) = plant.imu()
         dt = tick_ns / 1e9
-        phi += gyro * dt
+        fx, fz = fx - plant.cfg.accel.bias, fz - plant.cfg.accel.bias
+        phi += plant.imu_angle_rad - angle0 - plant.cfg.gyro.bias * dt     # the gyro's delta-angle
         peak = max(peak, math.hypot(fx, fz))
         c, s = math.cos(phi), math.sin(phi)
         dv += np.array([c * fx - s * fz, s * fx + c * fz - plant.cfg.gravity_mps2]) * dt

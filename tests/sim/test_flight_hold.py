@@ -71,5 +71,5 @@ def test_the_hold_torque_exceeds_the_spins_opening_torque_with_margin():
     _fly(core, HOLD_DUTY, [TICK_NS] * 50)
     load = -core.model.k_stop * core.model.hinge(core.y)[0]
     opening = HOLD_NM - load
-    assert 0.0 < opening < 0.5 * HOLD_NM                # 6.6e-4 N m s^2 x spin^2 = 2.4e-4 N m at 0.6 rad/s
-    assert opening == pytest.approx(6.6e-4 * SPIN_RADPS ** 2, rel=0.15)
+    assert 0.0 < opening < 0.5 * HOLD_NM                # 6.9e-4 N m s^2 x spin^2 = 2.5e-4 N m at 0.6 rad/s
+    assert opening == pytest.approx(6.9e-4 * SPIN_RADPS ** 2, rel=0.05)

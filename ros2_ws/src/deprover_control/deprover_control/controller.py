@@ -116,8 +116,8 @@ class ControllerConfig:
     lid_rate_radps: float = spec(1.0, 'rate limit of the lid angle loop', 'rad/s', lo=0.0, lo_open=True)
     flight_hold_torque_nm: float = spec(2e-3, 'in flight with the lid closed and settled: the torque that presses it '
                                               'onto its stop (the spin\'s opening torque on the closed lid is '
-                                              'about 6.6e-4 N m s^2 x spin^2: this holds it up to 1.7 rad/s; 0: '
-                                              'motor off, the lid free)', 'N m', lo=0.0)
+                                              'about 6.9e-4 N m s^2 x spin^2: this holds it up to 1.7 rad/s; 0: '
+                                              'motor off, the lid free; at most lid_torque_nm)', 'N m', lo=0.0)
     closed_tolerance_rad: float = spec(5.0, 'hinge within this of 0 at touchdown: landed closed', edge=DEG,
                                        lo=0.0, hi=90.0, lo_open=True)
     passive: bool = spec(False, 'a passive rover: no deployment law, lid held closed in flight')
@@ -173,6 +173,9 @@ class ControllerConfig:
             raise ConfigError(band_problem(self.theta_th1_rad, self.theta_th2_rad, self.hysteresis_rad))
         if not self.sensor_temp_min_k < self.sensor_temp_max_k:
             raise ConfigError('sensor_temp_min_c must be below sensor_temp_max_c')
+        if self.flight_hold_torque_nm > self.lid_torque_nm:
+            raise ConfigError(f'flight_hold_torque_nm = {self.flight_hold_torque_nm:g} is outside the allowed range '
+                              f'[0, lid_torque_nm = {self.lid_torque_nm:g}] N m')
         if self.cold_guard_margin_k > self.cold_release_margin_k:
             raise ConfigError('cold_guard_margin_c must not exceed cold_release_margin_c')
         if not self.temp_min_k < self.rest_close_below_k < self.rest_open_above_k < self.temp_max_k:

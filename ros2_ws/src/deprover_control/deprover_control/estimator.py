@@ -19,10 +19,12 @@ rotated to the world with the estimated attitude and integrated with gravity add
 v_B += (R(theta) f + g) dt, reset to zero while the rover is still. At lift-off the system
 centre-of-mass velocity follows from the hinge kinematics (encoder):
 v_com = v_B + m_A / M (v_A - v_B), v_A - v_B = omega_B perp(u_B) - omega_A perp(u_A).
-The IMU is a strapdown one (docs/ICD.md): the gyro sample is the mean rate over the sample
-interval (its delta-angle), the accelerometer's the mean specific force over it, given in B's
-frame at the sample's stamp; so the attitude propagates exactly, and the velocity too across an
-impact anywhere inside a tick, rotated with the attitude at the stamp.
+The IMU is a strapdown one (docs/ICD.md): the gyro gives its rate at the sample and its
+integrated angle (the attitude propagates with the change of that angle, the mean rate over the
+sample), the accelerometer the mean specific force over the interval, given in B's frame at the
+sample's stamp; so the velocity change across an impact anywhere inside a tick is exact, rotated
+with the attitude at the stamp (the position through that tick is still a trapezoid). The hinge
+kinematics use the rate at the sample, as the encoder's rate is.
 
 Position (`position_x_m`, the system centre of mass's x from the start point): dead reckoning
 through everything -- in flight the ballistic x = x_liftoff + v_x t; on the ground (bounces,
@@ -149,11 +151,14 @@ class AttitudeEstimatorCore:
         self.vx_com = 0.0                      # its velocity at the last sample [m/s]
         self._open_v = (math.nan, math.nan)    # centre-of-mass velocity at the first open sample [m/s]
         self._share = (0.0, 0.0)               # v_com - v_B at the last sample [m/s]
+        self._last_gyro_angle: float | None = None   # the gyro's integrated angle at the last sample [rad]
 
     def step(self, stamp_ns: int, gyro_radps: float, accel_b: tuple[float, float], contacts: list[bool] | None,
-             hinge: tuple[float, float] | None, sun: tuple[float, bool] | None = None) -> Estimate:
+             hinge: tuple[float, float] | None, sun: tuple[float, bool] | None = None,
+             gyro_angle_rad: float | None = None) -> Estimate:
         """Propagate to this tick with the IMU, fuse this tick's sun sample (angle in B's frame
-        [rad], visible), update the phase. NaN or out-of-range samples are rejected and counted."""
+        [rad], visible), update the phase. gyro_angle_rad: the gyro's integrated angle (None:
+        propagate with the rate at the sample). NaN or out-of-range samples are rejected and counted."""
         rejected_before = self.rejected
         dt = 0.0 if self.last_ns is None else (stamp_ns - self.last_ns) / NS_PER_S
         self.last_ns = stamp_ns
@@ -164,9 +169,12 @@ class AttitudeEstimatorCore:
         if hinge is not None and not _finite(*hinge):
             self.rejected += 1
             hinge = None
+        turned = self._turned(gyro_angle_rad, gyro_radps, dt)
         if dt > 0:
             rate = (gyro_radps - self.x[1]) if imu_ok else self.rate
-            self._predict(dt, rate)
+            # the mean rate over the sample from the gyro's delta-angle (exact across an impact
+            # inside it); the rate at the sample for the kinematics below
+            self._predict(dt, rate if turned is None or not imu_ok else turned / dt - self.x[1])
             self.rate = rate
         if sun is not None and sun[1]:
             if _finite(sun[0]):
@@ -201,6 +209,16 @@ class AttitudeEstimatorCore:
         if touchdown:
             est.events.append(CoreEvent.of(Severity.ACTIVITY_HI, EventCode.TOUCHDOWN, 'touchdown detected'))
         return est
+
+    def _turned(self, angle_rad: float | None, gyro_radps: float, dt: float) -> float | None:
+        """The gyro's delta-angle since the last sample (its integrated angle's change, taken
+        within pi of the rate times dt), or None without two angles [rad]."""
+        last = self._last_gyro_angle
+        self._last_gyro_angle = angle_rad if angle_rad is not None and _finite(angle_rad) else None
+        if self._last_gyro_angle is None or last is None or dt <= 0.0:
+            return None
+        guess = gyro_radps * dt if _finite(gyro_radps) else 0.0
+        return guess + wrap_pi(self._last_gyro_angle - last - guess)
 
     # ------------------------------------------------------------------ filter
     def _predict(self, dt: float, rate: float) -> None:

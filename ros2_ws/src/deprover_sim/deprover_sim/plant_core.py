@@ -49,7 +49,7 @@ from deprover_sim.thermal.model import (ThermalParams, absorbed_heat_scalar, exp
 CONTACT_SWITCH_M = 1e-6   # a corner closes its switch within 1 um of the ground
 MIN_STEP_S, MAX_FIRST_STEP_S = 1e-6, 1e-3   # first trial step of each tick (the integrator adapts)
 THERMAL_SUBSTEP_S = 1.0            # RK4 sub-step of the thermal model at a fixed attitude (error < 1e-9 K)
-THERMAL_SAMPLE_S = 0.02            # the thermal model samples attitude and exposure at most this far apart (as a 50 Hz tick)
+THERMAL_SAMPLE_S = 0.02            # the thermal model samples attitude and exposure about this far apart (as a 50 Hz tick)
 SETTLED_HORIZON_S = 1.0            # rigid flight: the hinge's acceleration would not reach SETTLED_RADPS within this
 REST_HORIZON_S = 1.0               # at rest: the accelerations would not reach the rest limits within this
 
@@ -188,6 +188,7 @@ class PlantCore:
         self._flew = False
         self.touched = [bool(z < CONTACT_SWITCH_M) for z in self.model.corner_heights(self.y)]
         self._h = 1e-4
+        self._tick_s = 0.0
         self.path_counts = {'rest': 0, 'ballistic': 0, 'dae': 0}   # steps taken by each path
         # the paper's fixed environment and its absorbed heat of the attitude (None: an asteroid day)
         self._heat = None if cfg.day is not None else (cfg.thermal, absorbed_heat_scalar(cfg.thermal))
@@ -195,6 +196,7 @@ class PlantCore:
         self._dv_w = [0.0, 0.0]           # integral of B's specific force in the world frame since the last IMU sample [m/s]
         self._dv_t = 0.0                  # the time it covers [s]
         self._gyro_phi = float(self.y[5])   # B's attitude at the last IMU sample [rad]
+        self.imu_angle_rad = 0.0            # the gyro's integrated angle (its delta-angles, with their errors) [rad]
         self._imu_mark(0.0, self.y)
         sx, _, sz = cfg.thermal.sun_vector
         self.sun_angle_world = math.atan2(sz, sx)         # sun direction projected on X-Z
@@ -249,20 +251,24 @@ class PlantCore:
         Three paths, each exact for what it covers: at rest on the ground with no hinge torque
         (or the hinge jammed)
         the mechanical state is an equilibrium and only the thermal model advances; in free
-        flight with no torque and the hinge still the rover is one rigid body (closed-form
-        ballistic motion up to a touchdown inside the step); otherwise the contact DAE is
-        integrated. The thermal model follows the integrator's steps (midpoint attitude and
-        exposure, at most THERMAL_SAMPLE_S apart, and at the tick's end), so a long tick and
+        flight with the hinge still and held (no torque, or the lid pressed onto its stop:
+        `_rigid_in_flight`) the rover is one rigid body (closed-form ballistic motion up to a
+        touchdown inside the step); otherwise the contact DAE is integrated. The thermal model
+        follows the integrator's steps (midpoint attitude and exposure, at the first step at
+        least THERMAL_SAMPLE_S after the last sample, and at the tick's end), so a long tick and
         many short ones agree."""
         self.duty = duty if math.isfinite(duty) else 0.0
         self.enable = bool(enable) and math.isfinite(duty)
         t0, t1 = self.t_s, (self.t_ns + dt_ns) / NS_PER_S
+        self._tick_s = t1 - t0
         # (a jammed hinge is rigid: the rest and ballistic paths hold whatever the duty)
         no_torque = not self.enable or self.duty == 0.0 or self.jam_rad is not None
         self.dyn.use_law(self._law())
         touched = [z < CONTACT_SWITCH_M for z in self.model.corner_heights(self.y)]
         self._thermal_mark(t0, self.y)
         self._imu_mark(t0, self.y)
+        if self._dv_t == 0.0:
+            self._gyro_phi = float(self.y[5])      # (the state may have been set since the last sample)
         if no_torque and self._at_rest():
             self.path_counts['rest'] += 1
             self._thermal_to(t1, self.y)
@@ -342,7 +348,7 @@ class PlantCore:
             return False
         if self.jam_rad is not None:
             return True
-        limit = SETTLED_RADPS / SETTLED_HORIZON_S
+        limit = SETTLED_RADPS / max(SETTLED_HORIZON_S, self._tick_s)   # not reached within the tick either
         free = self._hinge_acceleration_without_stop()
         return free < -limit if theta < 0.0 else abs(free) < limit
 
@@ -433,23 +439,26 @@ class PlantCore:
         return value + noise.bias + (noise.std * float(self.rng.standard_normal()) if noise.std > 0 else 0.0)
 
     def imu(self) -> tuple[float, tuple[float, float]]:
-        """A strapdown IMU's sample since the previous call: the gyro's mean rate about +Y (its
-        delta-angle over the interval) [rad/s] and the mean specific force, integrated in an
-        inertial frame and given in B's frame at the sample (a sculling-compensated
-        delta-velocity over the interval) [m/s^2]; before any step, the instantaneous values.
-        So an impact inside a long sample needs no attitude from within it."""
+        """A strapdown IMU's sample since the previous call: the gyro's rate about +Y at the
+        sample [rad/s], and the mean specific force over the interval, integrated in an inertial
+        frame and given in B's frame at the sample (the exact delta-velocity over the interval,
+        expressed at its end) [m/s^2]; before any step, the instantaneous values. The gyro's
+        integrated angle (its delta-angles summed, with the same sample error as the rate) is
+        `imu_angle_rad`. So an impact inside a long sample needs no attitude from within it."""
         tr = self.truth
         phi = float(self.y[5])
         c, s = math.cos(phi), math.sin(phi)
         if self._dv_t > 0.0:
             fx, fz = self._dv_w[0] / self._dv_t, self._dv_w[1] / self._dv_t
-            rate = (phi - self._gyro_phi) / self._dv_t
+            mean_rate = (phi - self._gyro_phi) / self._dv_t
         else:
             fx, fz = tr.accel_b_world[0], tr.accel_b_world[1] + self.cfg.gravity_mps2   # f = a - g
-            rate = tr.body_b[5]
+            mean_rate = tr.body_b[5]
         bx, bz = c * fx + s * fz, -s * fx + c * fz
+        gyro_error = self._noisy(0.0, self.cfg.gyro)
+        self.imu_angle_rad += (mean_rate + gyro_error) * self._dv_t
         self._dv_w, self._dv_t, self._gyro_phi = [0.0, 0.0], 0.0, phi
-        return (self._noisy(rate, self.cfg.gyro),
+        return (tr.body_b[5] + gyro_error,
                 (self._noisy(bx, self.cfg.accel), self._noisy(bz, self.cfg.accel)))
 
     def environment(self, t_s: float) -> ThermalParams:

@@ -94,12 +94,15 @@ class AttitudeEstimatorNode(Node):
         self.last_ns = tick.stamp_ns
         imu, contact, joint = (tick.inputs.get(k) for k in ('imu', 'contact', 'joint'))
         gyro = imu.angular_velocity.y if imu is not None else math.nan
+        # the gyro's integrated angle about +Y (orientation; element 0 of its covariance -1: none)
+        angle = (2.0 * math.atan2(imu.orientation.y, imu.orientation.w)
+                 if imu is not None and imu.orientation_covariance[0] >= 0.0 else None)
         accel = (imu.linear_acceleration.x, imu.linear_acceleration.z) if imu is not None else (math.nan, math.nan)
         contacts = list(contact.closed) if contact is not None else None
         hinge = (joint.position[0], joint.velocity[0]) if joint is not None and len(joint.position) and len(joint.velocity) else None
         sun_msg = tick.inputs.get('sun')
         sun = (sun_msg.sun_angle_rad, sun_msg.sun_visible) if sun_msg is not None else None
-        est = self.core.step(tick.stamp_ns, gyro, accel, contacts, hinge, sun)
+        est = self.core.step(tick.stamp_ns, gyro, accel, contacts, hinge, sun, gyro_angle_rad=angle)
         for ev in est.events:
             self.health.event(ev)
         out = AttitudeEstimate(attitude_rad=est.attitude_rad, rate_radps=est.rate_radps, covariance=list(est.covariance),

@@ -182,11 +182,14 @@ def _compare(data, estimates, commands, ticks, actions, overrides) -> dict:
         r = commands.get(s)
         if r is None:
             continue
-        if r.mode != m.mode or abs(r.target - m.target) > 1e-12 or abs(r.max_torque_nm - m.max_torque_nm) > 1e-15:
+        # the control period is part of the command (the schedule is deterministic data)
+        if (r.mode != m.mode or abs(r.target - m.target) > 1e-12 or abs(r.max_torque_nm - m.max_torque_nm) > 1e-15
+                or r.control_period_ns != m.control_period_ns):
             cmd_diff += 1
             if first is None:
-                first = {'t_s': s / NS_PER_S, 'recorded': {'mode': m.mode, 'target': m.target},
-                         'replayed': {'mode': r.mode, 'target': r.target}}
+                first = {'t_s': s / NS_PER_S,
+                         'recorded': {'mode': m.mode, 'target': m.target, 'control_period_ns': m.control_period_ns},
+                         'replayed': {'mode': r.mode, 'target': r.target, 'control_period_ns': r.control_period_ns}}
     compared_est = len(set(rec_est) & set(estimates))
     compared_cmd = len(set(rec_cmd) & set(commands))
     differs = att_diff > 1e-9 or rate_diff > 1e-9 or phase_diff > 0 or cmd_diff > 0

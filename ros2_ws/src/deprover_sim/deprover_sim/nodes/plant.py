@@ -11,7 +11,7 @@ Clock modes:
   (`ticks.sample_due`, sim time). The first tick waits for the start gate
   (`deprover_sim.lockstep.StartGate`).
 * realtime: steps on a wall-clock timer at the control rate with the latest duty (for
-  hardware in the loop).
+  hardware in the loop), once the same start gate has opened.
 Parameters: `PlantParams`, `RoverDescription`, `MotorModel` and `PlantNodeSettings`.
 """
 from __future__ import annotations
@@ -126,7 +126,7 @@ class PlantNode(Node):
         # the per-tick messages, built once and refilled each tick (publish serialises at once)
         self._imu = Imu()
         self._imu.header.frame_id = 'body_b'
-        self._imu.orientation_covariance[0] = -1.0
+        # orientation: the gyro's integrated angle about +Y (its delta-angles; covariance unknown: zeros)
         self._joint = JointState(name=['hinge'], position=[0.0], velocity=[0.0], effort=[0.0])
         self._contact = ContactSwitches()
         self.truth_pub = self.create_publisher(RoverState, '/truth/rover_state', publisher_qos(STATE_QOS))
@@ -154,15 +154,20 @@ class PlantNode(Node):
             self.create_timer(self.dt_ns / NS_PER_S, self.on_wall_realtime, clock=self.wall)
 
     # ---------------------------------------------------------------- clock modes
-    def on_wall_lockstep(self) -> None:
-        if self.finished:
-            return
+    def _start_when_ready(self) -> bool:
+        """Before the first tick: once the start gate opens (the graph's readers matched, the
+        start delay over, /mission/start if waited for), publish the sensors at t = 0. Started?"""
         if not self.started:
             subs = {topic: system_subscriber_count(self, topic) for topic in self.gate.required}
             if not self.gate.missing(subs, self.pwm_sub.get_publisher_count(), time.monotonic_ns() - self.created_ns,
                                      self.go):
                 self.started = True
                 self.publish_tick()
+            return False
+        return True
+
+    def on_wall_lockstep(self) -> None:
+        if self.finished or not self._start_when_ready():
             return
         if self.awaiting is not None and time.monotonic() - self.wait_start > self.timeout_s:
             self.missed += 1
@@ -173,8 +178,8 @@ class PlantNode(Node):
         self.go = True
 
     def on_wall_realtime(self) -> None:
-        if not self.finished:
-            self.advance()
+        if not self.finished and self._start_when_ready():
+            self.advance()          # (the first tick waits for the start gate too, as in lockstep)
 
     def on_pwm(self, msg: MotorPwm) -> None:
         if self.mode == 'lockstep' and to_ns(msg.header.stamp) != self.awaiting:
@@ -224,6 +229,8 @@ class PlantNode(Node):
         imu = self._imu
         imu.header.stamp = stamp
         imu.angular_velocity.y = gyro
+        half = 0.5 * c.imu_angle_rad
+        imu.orientation.y, imu.orientation.w = math.sin(half), math.cos(half)
         imu.linear_acceleration.x, imu.linear_acceleration.z = ax, az
         self._publish(self.imu_pub, imu)
         theta, rate, torque = c.encoder(self.dt_ns / NS_PER_S)
