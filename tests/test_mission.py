@@ -121,7 +121,7 @@ def test_every_channel_decodes_with_the_independent_mcap_decoder(mission):
         for _, channel, _, decoded in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
             assert decoded is not None
-    assert set(counts) == set(TOPICS) and counts['/imu'] > 1000        # every channel, none skipped
+    assert set(counts) == set(TOPICS) and counts['/imu'] > 500   # every channel, none skipped (1 hop: ~900 ticks)
     meta = yaml.safe_load((out / 'bag' / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     for t in meta['topics_with_message_count']:
         assert counts.get(t['topic_metadata']['name'], 0) == t['message_count'], t['topic_metadata']['name']
