@@ -406,7 +406,7 @@ class ThermalControllerCore:
             if self.rest_released:
                 return DeployCmd(MotorMode.OFF, target, c.rest_lid_torque_nm, c.rest_lid_rate_radps)
             return DeployCmd(MotorMode.POSITION, target, c.rest_lid_torque_nm, c.rest_lid_rate_radps)
-        if self._coasting() and self._lid_target() == 0.0 and c.flight_hold_torque_nm > 0.0:
+        if self._coasting() and c.flight_hold_torque_nm > 0.0:
             # closed in flight: pressed onto its stop (the spin would throw a free lid off it)
             return DeployCmd(MotorMode.TORQUE, -c.flight_hold_torque_nm, c.flight_hold_torque_nm, c.lid_rate_radps)
         if self._resting_closed() or self._landed_still() or self._coasting():

@@ -8,11 +8,11 @@ for the passive rover). `imu()`, `sun_sensor()`, `encoder()`, `thermometer()` an
 `contact_switches()` sample the onboard sensors with their noise and bias.
 
 The IMU is a strapdown one (its own high-rate integration, as flight IMUs do): the gyro reports
-B's mean rate over the interval since its previous sample (the delta-angle over the interval),
-the accelerometer the mean specific force, integrated in an inertial frame and given in B's
-frame at the sample (a sculling-compensated delta-velocity): f = R(phi_B(t1))^T (1/dt) integral
-of (a_B - g) dt, summed over the integrator's steps from each step's world-frame velocity change
-(exact). A 30 ms corner impact between two 20 ms samples is thus measured in full (an
+B's rate at the sample and its integrated angle (`imu_angle_rad`: the delta-angles summed), the
+accelerometer the mean specific force over the interval since its previous sample, integrated
+in an inertial frame and given in B's frame at the sample (the exact delta-velocity, expressed
+at its end): f = R(phi_B(t1))^T (1/dt) integral of (a_B - g) dt, summed over the integrator's
+steps from each step's world-frame velocity change. A 30 ms corner impact between two 20 ms samples is thus measured in full (an
 instantaneous sample would alias it away), and an impact inside a 0.5 s sample needs no
 attitude from within it.
 
@@ -358,9 +358,7 @@ class PlantCore:
         m = self.model
 
         def law(t: float, theta: float, theta_dot: float) -> float:
-            tau = self._torque(t, theta, theta_dot)
-            stop = -m.k_stop * theta - m.c_stop * theta_dot if theta < 0.0 else 0.0
-            return tau - stop if stop > 0.0 else tau
+            return self._torque(t, theta, theta_dot) - m.closed_stop_torque(theta, theta_dot)
 
         a = m.dae_rhs(self.t_s, self.y, self.dyn.modes, law)
         return a[11] - a[8]

@@ -100,6 +100,14 @@ class TwoBodyModel:
         self.wa, self.wab, self.wb = (self.jb + self.jr) / det, self.jr / det, (self.ja + self.jr) / det
 
     # ------------------------------------------------------------------------ forces
+    def closed_stop_torque(self, theta: float, thd: float) -> float:
+        """The closed stop's torque on the hinge: the lid rests on the main body (theta < 0), a
+        one-sided penalty that never pulls [N m]."""
+        if theta >= 0.0:
+            return 0.0
+        stop = -self.k_stop * theta - self.c_stop * thd
+        return stop if stop > 0.0 else 0.0
+
     def applied_forces(self, t: float, q: Sequence[float], v: Sequence[float], s: Sequence[float],
                        modes: ContactModes, torque_law: TorqueLaw
                        ) -> tuple[list[float], list[float], float, list[tuple[float, float]]]:
@@ -107,12 +115,7 @@ class TwoBodyModel:
         xa, za, pa, xb, zb, pb = q
         vxa, vza, wa, vxb, vzb, wb = v
         theta, thd = pb - pa, wb - wa
-        tau = torque_law(t, theta, thd)
-        tin = tau
-        if theta < 0.0:   # closed stop: the lid rests on the main body (one-sided penalty)
-            stop = -self.k_stop * theta - self.c_stop * thd
-            if stop > 0.0:
-                tin += stop
+        tin = torque_law(t, theta, thd) + self.closed_stop_torque(theta, thd)
         f = [self.ma * self.g_x, -self.ma * self.g_z, -tin, self.mb * self.g_x, -self.mb * self.g_z, tin]
         ds = [0.0] * N_CORNERS
         forces = [(0.0, 0.0)] * N_CORNERS
