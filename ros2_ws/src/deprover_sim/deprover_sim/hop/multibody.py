@@ -115,7 +115,8 @@ class TwoBodyModel:
         xa, za, pa, xb, zb, pb = q
         vxa, vza, wa, vxb, vzb, wb = v
         theta, thd = pb - pa, wb - wa
-        tin = torque_law(t, theta, thd) + self.closed_stop_torque(theta, thd)
+        tau = torque_law(t, theta, thd)
+        tin = tau + self.closed_stop_torque(theta, thd)
         f = [self.ma * self.g_x, -self.ma * self.g_z, -tin, self.mb * self.g_x, -self.mb * self.g_z, tin]
         ds = [0.0] * N_CORNERS
         forces = [(0.0, 0.0)] * N_CORNERS
