@@ -79,3 +79,35 @@ def test_a_killed_writer_leaves_every_message_older_than_a_second_on_disk(tmp_pa
     assert len(scan_mcap(mcap).messages) == 500
     bag.close()
     assert scan_mcap(mcap).closed
+
+
+def _rosbags_reference(path, topics, messages) -> None:
+    """The same messages through rosbags' own Writer.write, one chunk (closed at the end)."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.open()
+    conns = {topic: writer.add_connection(topic, msgtype, typestore=STORE) for topic, (msgtype, _) in topics.items()}
+    for topic, t_ns, data in messages:
+        writer.write(conns[topic], t_ns, data)
+    writer.close()
+
+
+def test_the_batched_writer_writes_the_bytes_rosbags_writes(tmp_path):
+    # BagWriter queues messages and packs the MCAP records itself (one struct.pack each): the
+    # file must be byte for byte what rosbags' Writer.write gives, out-of-order stamps included
+    topics = {'/temperature': TOPICS['/temperature'], '/clock': TOPICS['/clock']}
+    messages = []
+    for i in range(40):
+        t_ns = (i * 20_000_000) if i % 7 else max(0, i * 20_000_000 - 50_000_000)
+        messages.append(('/temperature', t_ns, _serialize('sensor_msgs/msg/Temperature', sec=0, nsec=t_ns)))
+        messages.append(('/clock', t_ns + 1, _serialize('rosgraph_msgs/msg/Clock', sec=0, nsec=t_ns + 1)))
+    bag = BagWriter(tmp_path / 'ours' / 'bag', topics, STORE)
+    for topic, t_ns, data in messages:
+        bag.write(topic, t_ns, data)
+    assert bag.pending_counts() == {'/temperature': 40, '/clock': 40}
+    bag.close()
+    assert {t: c.count for t, c in bag.counts.items()} == {'/temperature': 40, '/clock': 40}
+    (tmp_path / 'ref').mkdir()
+    _rosbags_reference(tmp_path / 'ref' / 'bag', topics, messages)
+    ours, ref = (next((tmp_path / name / 'bag').glob('*.mcap')).read_bytes() for name in ('ours', 'ref'))
+    assert len(ours) == len(ref) and ours == ref

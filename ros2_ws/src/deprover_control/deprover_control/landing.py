@@ -56,8 +56,13 @@ def _corners_in_b(rover: RoverDescription, theta: float) -> tuple[tuple[float, f
 
 def reach_m(rover: RoverDescription, phi_b: float, theta: float = 0.0) -> float:
     """Depth of the lowest corner below the centre of mass [m]."""
+    return _reach(_corners_in_b(rover, theta), phi_b)
+
+
+def _reach(corners: tuple[tuple[float, float], ...], phi_b: float) -> float:
+    """`reach_m` of the corner set `_corners_in_b` gives (looked up once per prediction)."""
     c, s = math.cos(phi_b), math.sin(phi_b)
-    return -min(s * x + c * z for x, z in _corners_in_b(rover, theta))
+    return -min([s * x + c * z for x, z in corners])
 
 
 @functools.lru_cache(maxsize=16)
@@ -101,9 +106,11 @@ def predict_touchdown_s(rover: RoverDescription, z0: float, vz: float, since_s: 
     if not closed or not (math.isfinite(phi_now) and math.isfinite(omega)):
         return t_early
 
+    corners = _corners_in_b(rover, 0.0)
+
     def gap(t: float) -> float:
         z_c = z0 + vz * t - 0.5 * g * t * t
-        return z_c - reach_m(rover, phi_now + omega * (t - since_s))
+        return z_c - _reach(corners, phi_now + omega * (t - since_s))
 
     lo = max(t_early, since_s)
     if gap(lo) <= 0.0:

@@ -57,7 +57,11 @@ class TickAssembler:
             return []
         self._pending.setdefault(stamp_ns, {})[channel] = value
         self._first_seen.setdefault(stamp_ns, now)
-        complete = [s for s, d in self._pending.items() if all(c in d for c in self._required(s))]
+        if len(self._pending) == 1:          # one tick in flight (lockstep): only it can be complete
+            d = self._pending[stamp_ns]
+            complete = [stamp_ns] if all(c in d for c in self._required(stamp_ns)) else []
+        else:
+            complete = [s for s, d in self._pending.items() if all(c in d for c in self._required(s))]
         if not complete and len(self._pending) <= self.max_pending:
             return []
         newest = max(complete) if complete else max(self._pending)

@@ -43,7 +43,7 @@ from deprover_sim.hop.multibody import N_CORNERS, TwoBodyModel
 from deprover_sim.hop.simulation import (REST_SPEED_MPS, REST_SPIN_RADPS, SETTLED_RADPS, initial_state, rigid_touchdown_dt,
                                          rigid_state)
 from deprover_sim.thermal.day import SurfaceDay
-from deprover_sim.thermal.model import (ThermalParams, absorbed_heat_scalar, exposure_from_hinge, exposure_scalar,
+from deprover_sim.thermal.model import (ThermalParams, absorbed_heat_scalar, exposure_scalar,
                                       step_temperature)
 
 CONTACT_SWITCH_M = 1e-6   # a corner closes its switch within 1 um of the ground
@@ -365,7 +365,7 @@ class PlantCore:
 
     # ---------------------------------------------------------------- thermal
     def _exposure(self, y: np.ndarray) -> float:
-        return 1.0 if self.cfg.passive else float(exposure_from_hinge(y[5] - y[2]))
+        return 1.0 if self.cfg.passive else exposure_scalar(float(y[5] - y[2]))
 
     def _thermal_mark(self, t: float, y: np.ndarray) -> None:
         self._th_t, self._th_phi, self._th_hinge = t, float(y[5]), float(y[5] - y[2])

@@ -21,7 +21,7 @@ from sensor_msgs.msg import Imu, JointState
 from deprover_control.estimator import AttitudeEstimatorCore, EstimatorConfig
 from deprover_control.events import lockstep_timeout
 from deprover_control.nodes.common import (STATE_QOS, Health, declare, publisher_qos, reject_unknown_parameters,
-                                           run_node, sensor_qos, to_ns, to_stamp)
+                                           run_node, sensor_qos, set_stamp, to_ns)
 from deprover_control.params import spec
 from deprover_control.rover import RoverDescription
 from deprover_control.ticks import Tick, TickAssembler, sample_due
@@ -56,6 +56,7 @@ class AttitudeEstimatorNode(Node):
         self.last_ns: int | None = None          # stamp of the last tick processed
         self.health.stamp_fn = lambda: self.last_ns or 0
         self.pub = self.create_publisher(AttitudeEstimate, '/attitude', publisher_qos(STATE_QOS))
+        self._out = AttitudeEstimate()
         qos = sensor_qos(settings.reliable_sensors)
         self.create_subscription(Imu, '/imu', self.on_imu, qos)
         self.create_subscription(ContactSwitches, '/contact_switches', self.on_contact, qos)
@@ -105,13 +106,14 @@ class AttitudeEstimatorNode(Node):
         est = self.core.step(tick.stamp_ns, gyro, accel, contacts, hinge, sun, gyro_angle_rad=angle)
         for ev in est.events:
             self.health.event(ev)
-        out = AttitudeEstimate(attitude_rad=est.attitude_rad, rate_radps=est.rate_radps, covariance=list(est.covariance),
-                               phase=int(est.phase), time_since_liftoff_s=est.time_since_liftoff_s,
-                               liftoff_vx_mps=est.liftoff_vx_mps, liftoff_vz_mps=est.liftoff_vz_mps,
-                               time_to_landing_s=est.time_to_landing_s, rejected_samples=est.rejected_samples,
-                               resting_attitude=int(est.resting.attitude), resting_confidence=est.resting.confidence,
-                               position_x_m=est.position_x_m)
-        out.header.stamp = to_stamp(tick.stamp_ns)
+        out = self._out                 # one message, refilled each tick (publish serialises at once)
+        out.attitude_rad, out.rate_radps, out.covariance = est.attitude_rad, est.rate_radps, list(est.covariance)
+        out.phase, out.time_since_liftoff_s = int(est.phase), est.time_since_liftoff_s
+        out.liftoff_vx_mps, out.liftoff_vz_mps = est.liftoff_vx_mps, est.liftoff_vz_mps
+        out.time_to_landing_s, out.rejected_samples = est.time_to_landing_s, est.rejected_samples
+        out.resting_attitude, out.resting_confidence = int(est.resting.attitude), est.resting.confidence
+        out.position_x_m = est.position_x_m
+        set_stamp(out.header.stamp, tick.stamp_ns)
         self.pub.publish(out)
         self.last = est
 

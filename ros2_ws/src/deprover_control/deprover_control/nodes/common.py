@@ -65,6 +65,11 @@ def to_stamp(t_ns: int) -> TimeMsg:
     return TimeMsg(sec=int(t_ns // NS_PER_S), nanosec=int(t_ns % NS_PER_S))
 
 
+def set_stamp(stamp: TimeMsg, t_ns: int) -> None:
+    """Write t_ns into an existing stamp (a reused message: rclpy's publish serialises at once)."""
+    stamp.sec, stamp.nanosec = int(t_ns // NS_PER_S), int(t_ns % NS_PER_S)
+
+
 def _descriptor(s: Spec) -> ParameterDescriptor:
     """The ROS descriptor of one parameter: type, description with unit and range, read only.
 

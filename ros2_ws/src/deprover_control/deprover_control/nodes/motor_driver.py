@@ -21,7 +21,7 @@ from deprover_control.enums import EventCode, Severity
 from deprover_control.events import CoreEvent, lockstep_timeout
 from deprover_control.motor_control import Command, CommandMatcher, DriverConfig, MotorDriverCore, MotorModel
 from deprover_control.nodes.common import (COMMAND_QOS, Health, declare, publisher_qos, reject_unknown_parameters,
-                                           run_node, sensor_qos, to_ns, to_stamp)
+                                           run_node, sensor_qos, set_stamp, to_ns)
 from deprover_control.params import spec
 from deprover_msgs.msg import DeploymentCommand, MotorPwm
 
@@ -51,6 +51,7 @@ class MotorDriverNode(Node):
         self.health.values_fn = lambda: {'duty': f'{self.last_duty:.5f}',
                                          'watchdog': 'stale' if self.core.stale else 'ok'}
         self.pub = self.create_publisher(MotorPwm, '/motor/pwm', publisher_qos(COMMAND_QOS))
+        self._pwm = MotorPwm()
         self.create_subscription(DeploymentCommand, '/deployment_cmd', self.on_command, COMMAND_QOS)
         self.create_subscription(JointState, '/joint_states', self.on_joint, sensor_qos(settings.reliable_sensors))
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
@@ -88,8 +89,9 @@ class MotorDriverNode(Node):
                 self.health.event(ev)
             self.ticks += 1
             period = self.core.cmd.period_ns if has_command and self.core.cmd is not None else 0
-            pwm = MotorPwm(duty=out.duty, enable=out.enable, tick=self.ticks, control_period_ns=int(period))
-            pwm.header.stamp = to_stamp(stamp)
+            pwm = self._pwm                 # one message, refilled (publish serialises at once)
+            pwm.duty, pwm.enable, pwm.tick, pwm.control_period_ns = out.duty, out.enable, self.ticks, int(period)
+            set_stamp(pwm.header.stamp, stamp)
             self.pub.publish(pwm)
             self.last_duty = out.duty
 

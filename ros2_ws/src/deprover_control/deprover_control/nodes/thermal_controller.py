@@ -27,7 +27,7 @@ from deprover_control.enums import (ControllerStateId, EventCode, HopMode, HopSt
                                     Severity)
 from deprover_control.events import CoreEvent, lockstep_timeout
 from deprover_control.nodes.common import (COMMAND_QOS, HOP_RESULT_QOS, STATE_QOS, Health, declare, publisher_qos,
-                                           reject_unknown_parameters, run_node, sensor_qos, to_ns, to_stamp)
+                                           reject_unknown_parameters, run_node, sensor_qos, set_stamp, to_ns, to_stamp)
 from deprover_control.params import spec
 from deprover_control.rover import RoverDescription
 from deprover_control.traverse import TraverseConfig
@@ -76,6 +76,7 @@ class ThermalControllerNode(Node):
         # knows exactly between which ticks a goal or command arrived
         self.health.stamp_fn = lambda: max(0, self.last_tick_ns)
         self.cmd_pub = self.create_publisher(DeploymentCommand, '/deployment_cmd', publisher_qos(COMMAND_QOS))
+        self._cmd = DeploymentCommand()
         self.commands_sent = 0
         self.drop_command_tick = settings.inject_drop_command_tick
         self.state_pub = self.create_publisher(ControllerState, '/controller/state', publisher_qos(STATE_QOS))
@@ -170,10 +171,10 @@ class ThermalControllerNode(Node):
             if key != self.last_cmd:
                 self.sequence += 1
                 self.last_cmd = key
-            msg = DeploymentCommand(mode=int(c.mode), target=c.target, max_torque_nm=c.max_torque_nm,
-                                    max_rate_radps=c.max_rate_radps, sequence=self.sequence,
-                                    control_period_ns=int(out.period_ns))
-            msg.header.stamp = to_stamp(stamp_ns)
+            msg = self._cmd                 # one message, refilled (publish serialises at once)
+            msg.mode, msg.target, msg.max_torque_nm = int(c.mode), c.target, c.max_torque_nm
+            msg.max_rate_radps, msg.sequence, msg.control_period_ns = c.max_rate_radps, self.sequence, int(out.period_ns)
+            set_stamp(msg.header.stamp, stamp_ns)
             self.commands_sent += 1
             if self.commands_sent - 1 != self.drop_command_tick:
                 self.cmd_pub.publish(msg)

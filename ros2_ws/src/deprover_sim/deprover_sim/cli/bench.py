@@ -93,9 +93,13 @@ def bench_thermal(repeat: int) -> dict:
 def bench_graph(repeat: int) -> dict:
     from deprover_sim.cli.bench_graph import (graph_ticks_per_s, ring_roundtrips_per_s,
                                               ring_roundtrips_per_s_multiprocess)
-    ring = ring_roundtrips_per_s(executor='events')
-    ring_single = ring_roundtrips_per_s(executor='single')
-    ring_multi = ring_roundtrips_per_s_multiprocess()
+    import statistics
+
+    def median3(fn, **kw) -> float:       # the figures are medians of 3
+        return statistics.median(fn(**kw) for _ in range(3))
+    ring = median3(ring_roundtrips_per_s, executor='events')
+    ring_single = median3(ring_roundtrips_per_s, executor='single')
+    ring_multi = median3(ring_roundtrips_per_s_multiprocess)
     multi = graph_ticks_per_s(composed=False)
     composed = graph_ticks_per_s(composed=True)
     return {'ring_roundtrips_per_s': ring, 'ring_roundtrips_per_s_single_threaded': ring_single,
@@ -169,7 +173,7 @@ LABELS = {
     'thermal_history_passive_wall_s': '  passive [s]',
     'thermal_history_deployment_wall_s': '  deployment [s]',
     'thermal_map_wall_s': 'thermal-map, 99 designs x 3 models (passive, deployment, thermostat), 3 h [s]',
-    'ring_roundtrips_per_s': 'bare 4-node ring, one process, EventsExecutor [round trips/s]',
+    'ring_roundtrips_per_s': 'bare 4-node ring of std_msgs/Header, one process, EventsExecutor [round trips/s]',
     'ring_roundtrips_per_s_single_threaded': '  the same, SingleThreadedExecutor [round trips/s]',
     'ring_roundtrips_per_s_multiprocess': 'bare 4-node ring, 4 processes, EventsExecutor [round trips/s]',
     'graph_ticks_per_s_multiprocess': 'lockstep graph at 50 Hz, one process per node [ticks/s]',

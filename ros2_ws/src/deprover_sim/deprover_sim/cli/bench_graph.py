@@ -4,6 +4,7 @@ from __future__ import annotations
 import math
 import os
 import signal
+import statistics
 import time
 
 import rclpy
@@ -48,24 +49,24 @@ class _World:
 
 
 def ring_roundtrips_per_s(seconds: float = 3.0, executor: str = 'events') -> float:
-    """Four nodes in one process pass a counter around a ring (std_msgs/Header, reliable, one
-    message in flight) on one executor; full round trips per second."""
-    from std_msgs.msg import UInt64
+    """Four nodes in one process pass a std_msgs/Header around a ring (reliable, one message in
+    flight, the issue's ceiling) on one executor; full round trips per second."""
+    from std_msgs.msg import Header
     from deprover_control.nodes.common import COMMAND_QOS
     w = _World(executor)
     try:
         pubs, count = [], [0]
         nodes = [w.add(Node(f'ring_{i}', context=w.context)) for i in range(4)]
         for i, n in enumerate(nodes):
-            pubs.append(n.create_publisher(UInt64, f'/ring/n{(i + 1) % 4}', COMMAND_QOS))
+            pubs.append(n.create_publisher(Header, f'/ring/n{(i + 1) % 4}', COMMAND_QOS))
         for i, n in enumerate(nodes):
             def relay(msg, i=i):
                 if i == 0:
                     count[0] += 1
-                pubs[i].publish(UInt64(data=msg.data + 1))
-            n.create_subscription(UInt64, f'/ring/n{i}', relay, COMMAND_QOS)
+                pubs[i].publish(msg)
+            n.create_subscription(Header, f'/ring/n{i}', relay, COMMAND_QOS)
         w.spin_for(10.0, until=lambda: all(p.get_subscription_count() >= 1 for p in pubs))
-        pubs[3].publish(UInt64(data=0))
+        pubs[3].publish(Header(frame_id='ring'))
         w.spin_for(0.5)
         c0, t0 = count[0], time.monotonic()
         w.spin_for(seconds)
@@ -76,18 +77,22 @@ def ring_roundtrips_per_s(seconds: float = 3.0, executor: str = 'events') -> flo
 
 def _relay_main(index: int, domain_id: int) -> None:
     """One ring member in its own process (python -m deprover_sim.cli.bench_graph INDEX DOMAIN)."""
-    from std_msgs.msg import UInt64
+    from std_msgs.msg import Header
+    from rclpy._rclpy_pybind11 import RCLError
     from deprover_control.nodes.common import COMMAND_QOS, make_executor, spin_forever
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     rclpy.init(args=[], domain_id=domain_id)
     from rclpy.executors import ExternalShutdownException
     node = Node(f'ring_{index}')
-    pub = node.create_publisher(UInt64, f'/ring/n{(index + 1) % 4}', COMMAND_QOS)
+    pub = node.create_publisher(Header, f'/ring/n{(index + 1) % 4}', COMMAND_QOS)
 
     def relay(msg) -> None:
-        if rclpy.ok():                   # not while Ctrl-C is shutting the context down
-            pub.publish(UInt64(data=msg.data + 1))
-    node.create_subscription(UInt64, f'/ring/n{index}', relay, COMMAND_QOS)
+        try:
+            pub.publish(msg)
+        except RCLError:
+            if rclpy.ok():
+                raise                    # (not while Ctrl-C is shutting the context down)
+    node.create_subscription(Header, f'/ring/n{index}', relay, COMMAND_QOS)
     ex = make_executor()
     ex.add_node(node)
     try:
@@ -100,7 +105,7 @@ def ring_roundtrips_per_s_multiprocess(seconds: float = 3.0) -> float:
     """The same ring, each member in its own process (member 0 here, counting)."""
     import subprocess
     import sys
-    from std_msgs.msg import UInt64
+    from std_msgs.msg import Header
     from deprover_control.nodes.common import COMMAND_QOS
     w = _World('events')
     procs = [subprocess.Popen([sys.executable, '-m', 'deprover_sim.cli.bench_graph', str(i), str(w.lease.domain_id)],
@@ -108,15 +113,15 @@ def ring_roundtrips_per_s_multiprocess(seconds: float = 3.0) -> float:
     try:
         count = [0]
         node = w.add(Node('ring_0', context=w.context))
-        pub = node.create_publisher(UInt64, '/ring/n1', COMMAND_QOS)
+        pub = node.create_publisher(Header, '/ring/n1', COMMAND_QOS)
 
         def relay(msg):
             count[0] += 1
-            pub.publish(UInt64(data=msg.data + 1))
-        sub = node.create_subscription(UInt64, '/ring/n0', relay, COMMAND_QOS)
+            pub.publish(msg)
+        sub = node.create_subscription(Header, '/ring/n0', relay, COMMAND_QOS)
         w.spin_for(20.0, until=lambda: pub.get_subscription_count() >= 1 and sub.get_publisher_count() >= 1)
         w.spin_for(1.0)
-        pub.publish(UInt64(data=0))
+        pub.publish(Header(frame_id='ring'))
         w.spin_for(1.0)
         c0, t0 = count[0], time.monotonic()
         w.spin_for(seconds)
@@ -157,16 +162,19 @@ def _mission(doc: dict, composed: bool = False) -> dict:
     return {'exit_code': code, 'wall_s': time.monotonic() - t0, 'summary': summary or {}, 'out': tmp / 'out'}
 
 
-def graph_ticks_per_s(composed: bool, sim_s: float = 20.0) -> float:
+def graph_ticks_per_s(composed: bool, sim_s: float = 20.0, repeat: int = 3) -> float:
     """Control ticks per wall second in the 50 Hz active phase (every tick at 50 Hz: push,
-    lift-off, flight with the lid moving), the recorder on; from the tick stamps and the
-    mission's wall time less its start-up."""
+    lift-off, flight with the lid moving), the recorder on; the ticks recorded over the plant's
+    wall time from its first tick to its last (start-up and shutdown left out). Median of
+    `repeat` missions."""
     doc = {'mission': {'name': 'bench-ticks', 'hops': 1, 'duration_s': sim_s, 'hop_timeout_s': 600.0,
                        'node_overrides': {'thermal_controller': {'multirate': False}}}}
-    run = _mission(doc, composed)
-    s = run['summary']
-    ticks = s.get('message_counts', {}).get('/imu', 0)
-    return ticks / s['tick_wall_s'] if s.get('tick_wall_s') else math.nan
+    rates = []
+    for _ in range(repeat):
+        s = _mission(doc, composed)['summary']
+        ticks = s.get('message_counts', {}).get('/imu', 0)
+        rates.append(ticks / s['tick_wall_s'] if s.get('tick_wall_s') else math.nan)
+    return statistics.median(rates)
 
 
 THREE_HOURS = {'mission': {'name': 'bench-3h', 'duration_s': 10800.0, 'hop_timeout_s': 3000.0,

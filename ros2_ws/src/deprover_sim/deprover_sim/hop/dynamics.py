@@ -67,6 +67,7 @@ class ContactDynamics:
             self._mode = np.zeros(N_CORNERS, dtype=np.int64)
             self._dir = np.zeros(N_CORNERS)
             self._spec_cache = (None, None)
+        self._stages_for = (None, None)          # (tolerances, the compiled step built for them)
 
     def _mirror(self) -> None:
         """The compiled core's copy of the contact state (taken at every compiled read)."""
@@ -110,8 +111,11 @@ class ContactDynamics:
         or None where the law has no spec."""
         if self._law_spec() is None:
             return None
-        atol, rtol = np.broadcast_to(np.asarray(self.tol.atol, dtype=float), (20,)).copy(), self.tol.rtol
-        in_python = python_stages(self.rhs, self.tol, 20)
+        tol = self.tol
+        if self._stages_for[0] is tol:          # built once per tolerance set (the plant calls per tick)
+            return self._stages_for[1]
+        atol, rtol = np.broadcast_to(np.asarray(tol.atol, dtype=float), (20,)).copy(), tol.rtol
+        in_python = python_stages(self.rhs, tol, 20)
 
         def stages(t: float, y: np.ndarray, h: float, k1: np.ndarray):
             spec = self._law_spec()
@@ -120,6 +124,7 @@ class ContactDynamics:
             self._mirror()
             return self.compiled.dp_step(t, y, h, k1, A_MATRIX, E_ROW, atol, rtol, self._mode, self._dir,
                                          *self._params, *spec)
+        self._stages_for = (tol, stages)
         return stages
 
     # ---------------------------------------------------------------- contact state
@@ -190,6 +195,8 @@ class ContactDynamics:
     def slip_outside_cone(self, y: np.ndarray) -> None:
         """Every STICK corner whose stick force lies outside the friction cone (its guard is
         already negative, so no crossing would be located) starts slipping now."""
+        if ContactMode.STICK not in self.modes.mode:
+            return                              # (no corner sticks: none can be outside the cone)
         g, _, _ = self.corner_guards(y)
         outside = np.array([self.modes.mode[i] == ContactMode.STICK and g[i] < 0.0 for i in range(N_CORNERS)])
         if outside.any():

@@ -135,6 +135,16 @@ class LiveLink:
         event be lost) its heartbeat says so."""
         return self.sim_end_s is not None or self.plant.get('finished') == 'true'
 
+    def plant_ticking_wall_s(self) -> float | None:
+        """The plant's wall time from its first tick to its end, from its final heartbeat (None
+        before that beat has come)."""
+        if self.plant.get('finished') != 'true':
+            return None
+        try:
+            return float(self.plant['ticking_wall_s'])
+        except (KeyError, ValueError):
+            return None
+
     def wait_plant_beat(self, timeout_s: float = 3.0) -> bool:
         """Spin until the plant's next heartbeat (fresh x, T and sim time); False on timeout."""
         n, deadline = self.plant_beats, time.monotonic() + timeout_s

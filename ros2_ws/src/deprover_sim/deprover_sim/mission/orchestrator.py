@@ -681,8 +681,8 @@ class Mission:
             link.spin(0.05)
             self._check_nodes(link)
             self._check_faults(link)
-        self.tick_wall_s = time.monotonic() - self.ticking_since
         link.spin(END_QUIET_S)                 # the last tick's messages reach the recorder
+        self.tick_wall_s = self._tick_wall_s(link)
         self._end(failures, f'mission complete: {len(goals)} hops, {cfg.duration_s:g} s of sim time')
 
     def _traverse_verdict(self, code: int, why: str, summary: dict) -> tuple[int, str]:
@@ -715,9 +715,18 @@ class Mission:
             raise Stop(1, f'lockstep timeout: {node} did not publish {ev.subject} in time '
                           f'(reported by {ev.source}: {ev.text}); commanded SAFE')
 
+    def _tick_wall_s(self, link) -> float:
+        """Wall time from the first tick to the sim-time limit: the plant's own figure (its final
+        heartbeat), else from /mission/start to now (which holds the start gate's wait too)."""
+        deadline = time.monotonic() + 1.0      # the final beat follows the SIMULATION_END event at once
+        while link.plant_ticking_wall_s() is None and time.monotonic() < deadline:
+            link.spin(0.02)
+        figure = link.plant_ticking_wall_s()
+        return figure if figure is not None else time.monotonic() - self.ticking_since
+
     def _sim_limit(self, link, done: int, total: int) -> None:
         if link.sim_ended():
-            self.tick_wall_s = time.monotonic() - self.ticking_since
+            self.tick_wall_s = self._tick_wall_s(link)
             raise Stop(1, f'sim time limit {self.cfg.duration_s:g} s reached with {done} of {total} hops done')
 
 

@@ -105,7 +105,9 @@ class BagRecorderNode(Node):
         return write
 
     def counts(self) -> dict[str, int]:
-        return {t: c.count for t, c in self.bag.counts.items()}
+        """Messages recorded per topic (in a chunk or queued for the open one)."""
+        pending = self.bag.pending_counts()
+        return {t: c.count + pending[t] for t, c in self.bag.counts.items()}
 
     def destroy_node(self) -> None:
         self.bag.close()

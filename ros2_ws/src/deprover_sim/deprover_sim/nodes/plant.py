@@ -30,7 +30,7 @@ from deprover_control.enums import EventCode, Phase, Severity
 from deprover_control.events import CoreEvent, lockstep_timeout
 from deprover_control.motor_control import MotorModel
 from deprover_control.nodes.common import (COMMAND_QOS, STATE_QOS, Health, ParameterError, declare, publisher_qos,
-                                           reject_unknown_parameters, run_node, sensor_qos, to_ns, to_stamp)
+                                           reject_unknown_parameters, run_node, sensor_qos, set_stamp, to_ns, to_stamp)
 from deprover_control.params import spec
 from deprover_control.rover import RoverDescription
 from deprover_control.ticks import sample_due
@@ -79,8 +79,8 @@ class PlantNodeSettings:
                                             'torque reaches it (-1: never)', lo=-1)
 
 
-def _body(b) -> BodyState2D:
-    return BodyState2D(x_m=b[0], z_m=b[1], pitch_rad=b[2], vx_mps=b[3], vz_mps=b[4], omega_radps=b[5])
+def _fill_body(msg: BodyState2D, b) -> None:
+    msg.x_m, msg.z_m, msg.pitch_rad, msg.vx_mps, msg.vz_mps, msg.omega_radps = b
 
 
 class PlantNode(Node):
@@ -129,6 +129,8 @@ class PlantNode(Node):
         # orientation: the gyro's integrated angle about +Y (its delta-angles; covariance unknown: zeros)
         self._joint = JointState(name=['hinge'], position=[0.0], velocity=[0.0], effort=[0.0])
         self._contact = ContactSwitches()
+        self._truth = RoverState()
+        self._truth.header.frame_id = 'world'
         self.truth_pub = self.create_publisher(RoverState, '/truth/rover_state', publisher_qos(STATE_QOS))
         self.pwm_sub = self.create_subscription(MotorPwm, '/motor/pwm', self.on_pwm, COMMAND_QOS)
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
@@ -142,6 +144,7 @@ class PlantNode(Node):
         self.wait_start = 0.0
         self.finished = False
         self.started = False
+        self.ticking_wall_ns: tuple[int, int | None] | None = None   # wall time of the first tick, of the end
         delay_ns = seconds_to_ns(s.start_delay_s)
         self.gate = (StartGate.for_graph(s.extra_subscribers, delay_ns, s.wait_for_start) if s.wait_for_peers
                      else StartGate({}, 0, delay_ns, s.wait_for_start))
@@ -162,6 +165,7 @@ class PlantNode(Node):
             if not self.gate.missing(subs, self.pwm_sub.get_publisher_count(), time.monotonic_ns() - self.created_ns,
                                      self.go):
                 self.started = True
+                self.ticking_wall_ns = (time.monotonic_ns(), None)
                 self.publish_tick()
             return False
         return True
@@ -207,6 +211,8 @@ class PlantNode(Node):
                 Severity.ACTIVITY_HI, EventCode.SIMULATION_END,
                 f'simulation ended at t = {self.core.t_ns / NS_PER_S:.2f} s ({self.missed} missed ticks)',
                 sim_time_s=self.core.t_ns / NS_PER_S, missed=self.missed))
+            self.ticking_wall_ns = (self.ticking_wall_ns[0], time.monotonic_ns())
+            self.health.beat()          # the final values at once (ticking_wall_s for supervisors)
             return
         self.publish_tick()
 
@@ -260,23 +266,29 @@ class PlantNode(Node):
     def progress(self) -> dict[str, str]:
         """The heartbeat's values: where the simulation is (for supervisors; not tick data)."""
         tr = self.core.truth
+        ticking = ''
+        if self.ticking_wall_ns is not None:
+            first, end = self.ticking_wall_ns
+            ticking = f'{((end or time.monotonic_ns()) - first) / NS_PER_S:.6f}'
         return {'sim_time_s': f'{self.core.t_ns / NS_PER_S:.3f}', 'missed_ticks': str(self.missed),
+                'ticking_wall_s': ticking,          # wall time from the first tick (to the end, once finished)
                 'com_x_m': f'{tr.com[0]:.6f}', 'temperature_c': f'{celsius(tr.temperature_k):.3f}',
                 'finished': str(self.finished).lower(),
                 'steps_rest_ballistic_dae': '/'.join(str(v) for v in self.core.path_counts.values())}
 
     def truth_msg(self) -> RoverState:
-        tr = self.core.truth
-        msg = RoverState(body_a=_body(tr.body_a), body_b=_body(tr.body_b), hinge_angle_rad=tr.hinge_rad,
-                         hinge_rate_radps=tr.hinge_rate_radps, motor_torque_nm=tr.torque_nm,
-                         com_x_m=tr.com[0], com_z_m=tr.com[1], com_vx_mps=tr.com[2], com_vz_mps=tr.com[3],
-                         contact_fx_n=tr.contact_fx_n, contact_fz_n=tr.contact_fz_n,
-                         ground_fx_n=sum(tr.contact_fx_n), ground_fz_n=sum(tr.contact_fz_n),
-                         phase=int(Phase.ON_GROUND if tr.in_contact else Phase.IN_FLIGHT),
-                         attitude_rad=tr.attitude_rad, radiator_exposure=tr.exposure,
-                         temperature_k=tr.temperature_k, hops_completed=tr.hops_completed)
-        msg.header.stamp = to_stamp(tr.t_ns)
-        msg.header.frame_id = 'world'
+        """The truth sample (one message, refilled: publish serialises at once)."""
+        tr, msg = self.core.truth, self._truth
+        _fill_body(msg.body_a, tr.body_a)
+        _fill_body(msg.body_b, tr.body_b)
+        msg.hinge_angle_rad, msg.hinge_rate_radps, msg.motor_torque_nm = tr.hinge_rad, tr.hinge_rate_radps, tr.torque_nm
+        msg.com_x_m, msg.com_z_m, msg.com_vx_mps, msg.com_vz_mps = tr.com
+        msg.contact_fx_n, msg.contact_fz_n = tr.contact_fx_n, tr.contact_fz_n
+        msg.ground_fx_n, msg.ground_fz_n = sum(tr.contact_fx_n), sum(tr.contact_fz_n)
+        msg.phase = int(Phase.ON_GROUND if tr.in_contact else Phase.IN_FLIGHT)
+        msg.attitude_rad, msg.radiator_exposure, msg.temperature_k = tr.attitude_rad, tr.exposure, tr.temperature_k
+        msg.hops_completed = tr.hops_completed
+        set_stamp(msg.header.stamp, tr.t_ns)
         return msg
 
 

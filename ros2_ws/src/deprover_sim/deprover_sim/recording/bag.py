@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import re
 import signal
+import struct
 import threading
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -136,6 +137,12 @@ class TopicCount:
 
 
 CHUNK_SPAN_NS = 1_000_000_000     # a chunk is closed and flushed once it spans this much log time
+# an MCAP Message record: opcode u8, record length u64, then channel id u16, sequence u32, log
+# time u64, publish time u64 and the payload (rosbags writes sequence 0 and log = publish time)
+_MESSAGE_HEAD = struct.Struct('<BQHIQQ')
+_MESSAGE_OPCODE = 0x05
+_MESSAGE_FIXED_BYTES = 2 + 4 + 8 + 8
+_ROSBAGS_CHUNK_LIMIT = 2**20     # rosbags closes a chunk once it holds more bytes than this
 DEFERRED_SIGNALS = {signal.SIGINT, signal.SIGTERM}
 
 
@@ -181,6 +188,10 @@ class BagWriter:
                 self.connections[topic] = self.writer.add_connection(topic, msgtype, typestore=store)
             self.counts[topic] = TopicCount(topic, msgtype)
         self.stamped = {topic: stamped_first(store, msgtype) for topic, (msgtype, _) in topics.items()}
+        self._channel_ids = {topic: conn.id for topic, conn in self.connections.items()}
+        self._topic_of = {cid: topic for topic, cid in self._channel_ids.items()}
+        self._pending: list[tuple[int, int, bytes]] = []      # (channel id, log time, CDR) not yet in a chunk
+        self._pending_span = [2**63 - 1, 0]                     # their earliest and latest log time [ns]
         self.latest_stamp_ns = 0
         self.closed = False
         self._storage().bio.flush()            # the file's header on disk at once
@@ -191,31 +202,73 @@ class BagWriter:
         at the latest stamp recorded (that one depends on the arrival order across topics)."""
         if self.stamped[topic]:
             t_ns = cdr_stamp_ns(data)
-            self.latest_stamp_ns = max(self.latest_stamp_ns, t_ns)
+            if t_ns > self.latest_stamp_ns:
+                self.latest_stamp_ns = t_ns
         else:
             t_ns = self.latest_stamp_ns
         self.write(topic, t_ns, data)
 
     def write(self, topic: str, t_ns: int, data: bytes) -> None:
+        """Queue one message for the open chunk (one list append: a signal cannot split it);
+        the chunk is written, closed and flushed once its messages span CHUNK_SPAN_NS."""
         if self.closed:
             return
-        with signals_deferred():
-            self.writer.write(self.connections[topic], int(t_ns), data)
-            self.counts[topic].count += 1
-            chunk = self._storage().chunk
-            if chunk.message_end_time - chunk.message_start_time >= CHUNK_SPAN_NS:
-                self.flush()
+        t_ns = int(t_ns)
+        self._pending.append((self._channel_ids[topic], t_ns, data))
+        if t_ns < self._pending_span[0]:
+            self._pending_span[0] = t_ns
+        if t_ns > self._pending_span[1]:
+            self._pending_span[1] = t_ns
+        if self._pending_span[1] - self._pending_span[0] >= CHUNK_SPAN_NS:
+            self.flush()
+
+    def pending_counts(self) -> dict[str, int]:
+        """Messages per topic received and not yet in a chunk."""
+        out = dict.fromkeys(self.counts, 0)
+        for cid, _, _ in self._pending:
+            out[self._topic_of[cid]] += 1
+        return out
 
     def _storage(self):
         # rosbags' MCAP writer (rosbags pinned in requirements.txt): its open chunk and file
         return self.writer.storage
 
+    def _write_pending(self) -> None:
+        """The queued messages into the open chunk: the same records, index entries and
+        statistics as rosbags' `Writer.write` (tests/sim/test_bag_writer.py), one struct.pack a
+        message; a chunk past rosbags' 1 MiB limit is closed as rosbags closes it."""
+        pending, self._pending = self._pending, []
+        lo, hi = self._pending_span
+        self._pending_span = [2**63 - 1, 0]
+        if not pending:
+            return
+        writer = self.writer
+        writer.min_timestamp, writer.max_timestamp = min(lo, writer.min_timestamp), max(hi, writer.max_timestamp)
+        storage, writer_counts, head = self._storage(), writer.counts, _MESSAGE_HEAD
+        stats = storage.channel_stats
+        for cid, t_ns, data in pending:
+            chunk = storage.chunk
+            storage.message_start_time = min(t_ns, storage.message_start_time)
+            storage.message_end_time = max(t_ns, storage.message_end_time)
+            stats[cid] += 1
+            chunk.message_start_time = min(t_ns, chunk.message_start_time)
+            chunk.message_end_time = max(t_ns, chunk.message_end_time)
+            bio = chunk.bio
+            chunk.msgs[cid].append((t_ns, bio.tell()))
+            bio.write(head.pack(_MESSAGE_OPCODE, _MESSAGE_FIXED_BYTES + len(data), cid, 0, t_ns, t_ns))
+            bio.write(data)
+            writer_counts[cid] += 1
+            self.counts[self._topic_of[cid]].count += 1
+            if bio.tell() > _ROSBAGS_CHUNK_LIMIT:
+                storage.close_chunk()
+
     def flush(self) -> None:
-        """Close the open chunk (if it holds a message) and push the file to the OS, so that it
-        survives the process."""
+        """Write the queued messages, close the open chunk (if it holds a message) and push the
+        file to the OS, so that it survives the process."""
         if self.closed:
             return
         with signals_deferred():
+            self._write_pending()
             storage = self._storage()
             if storage.chunk.msgs:
                 storage.close_chunk()
@@ -224,5 +277,6 @@ class BagWriter:
     def close(self) -> None:
         if not self.closed:
             with signals_deferred():
+                self._write_pending()
                 self.closed = True
                 self.writer.close()
