@@ -86,6 +86,22 @@ def test_augmented_eq6_solve_equals_the_schur_complement():
     assert np.allclose(a1, a2, rtol=1e-10, atol=1e-14) and np.allclose(l1, l2, rtol=1e-10, atol=1e-16)
 
 
+def test_forces_and_rates_are_ground_forces_and_dae_rhs_from_one_evaluation():
+    # the plant's truth takes both from one force evaluation: the same numbers, to the bit
+    from deprover_sim.hop.multibody import ContactMode
+    model = TwoBodyModel(uniform_rover(), GroundContact(), 1e-3, reflected_inertia_kgm2=3e-4)
+    rng = np.random.default_rng(2)
+    for k in range(50):
+        y = np.concatenate([[0.0, 0.002, 0.1, 0.02, 0.03, 0.3], rng.normal(size=6) * 0.01, rng.normal(size=8) * 1e-5])
+        y[1] -= 0.06 * (k % 3)                    # some corners below the ground
+        modes = ContactModes([ContactMode((k + i) % 3) for i in range(8)], [(-1.0) ** i for i in range(8)])
+        law = lambda t, th, thd: 1e-3 - 1e-4 * thd
+        forces, tau, dy = model.forces_and_rates(0.5, y, modes, law)
+        assert (forces, tau) == model.ground_forces(0.5, y, modes, law)
+        assert np.array_equal(np.array(dy), model.dae_rhs(0.5, y, modes, law))
+        assert any(f != (0.0, 0.0) for f in forces) or k % 3 == 0
+
+
 @pytest.mark.parametrize('deploy', ['A', 'B'])
 def test_resting_rover_sinks_by_weight_over_stiffness_times_corners(deploy):
     # 1 G so the sink (0.59 mm) dwarfs the integration tolerance; two corners carry the weight in 2D.

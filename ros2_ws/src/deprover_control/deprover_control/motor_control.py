@@ -35,6 +35,8 @@ from deprover_control.units import NS_PER_S, seconds_to_ns
 RPM_TO_RADPS = 2.0 * math.pi / 60.0
 TORQUE_AT_LIMIT = 0.999          # |tau| >= this fraction of the limit counts as saturated
 
+MOTOR_MODES = frozenset(MotorMode)       # the valid command modes
+
 
 @dataclass(frozen=True)
 class MotorModel:
@@ -122,7 +124,7 @@ class Command:
 
 def validate_command(cmd: Command) -> str | None:
     """None if the command is usable, else why not."""
-    if cmd.mode not in tuple(MotorMode):
+    if cmd.mode not in MOTOR_MODES:
         return f'mode = {cmd.mode} is not one of ' + ', '.join(f'MODE_{m.name} ({m.value})' for m in MotorMode)
     for name in ('target', 'max_torque_nm', 'max_rate_radps'):
         v = getattr(cmd, name)

@@ -419,8 +419,7 @@ class PlantCore:
 
     def _truth(self, exposure: float) -> Truth:
         y = self.y
-        forces, tau = self.model.ground_forces(self.t_s, y, self.dyn.modes, self._torque)
-        dy = self.model.dae_rhs(self.t_s, y, self.dyn.modes, self._torque)
+        forces, tau, dy = self.model.forces_and_rates(self.t_s, y, self.dyn.modes, self._torque)
         heights = self.model.corner_heights(y)
         return Truth(
             t_ns=self.t_ns, body_a=tuple(float(v) for v in (y[0], y[1], y[2], y[6], y[7], y[8])),

@@ -48,6 +48,8 @@ CHANNEL_STALE = {'attitude': 'attitude estimate stale', 'joint': 'encoder stale'
 # encoder, whose publisher stands for the hinge's hardware)
 EVENT_SUBJECTS = {EventCode.HINGE_STALL: CHANNEL_TOPICS['joint']}
 
+PHASES, RESTING_ATTITUDES = frozenset(Phase), frozenset(RestingAttitude)   # the valid values, per tick
+
 
 @dataclass(frozen=True)
 class ControllerNodeSettings:
@@ -138,11 +140,11 @@ class ThermalControllerNode(Node):
         x = Inputs(stamp_ns=tick.stamp_ns)
         if est is not None:
             self.last_estimate = est
-            phase = Phase(est.phase) if est.phase in tuple(Phase) else None     # a bad value is no phase
+            phase = Phase(est.phase) if est.phase in PHASES else None     # a bad value is no phase
             x.attitude_rad, x.rate_radps, x.phase = est.attitude_rad, est.rate_radps, phase
             x.time_to_landing_s, x.time_since_liftoff_s = est.time_to_landing_s, est.time_since_liftoff_s
             x.liftoff_v = (est.liftoff_vx_mps, est.liftoff_vz_mps)
-            x.resting = (RestingAttitude(est.resting_attitude) if est.resting_attitude in tuple(RestingAttitude)
+            x.resting = (RestingAttitude(est.resting_attitude) if est.resting_attitude in RESTING_ATTITUDES
                          else RestingAttitude.UNKNOWN)
             x.resting_confidence = est.resting_confidence
             x.position_x_m = est.position_x_m

@@ -336,6 +336,14 @@ class TwoBodyModel:
         return 0.5 * (self.ma * (y[6] ** 2 + y[7] ** 2) + self.mb * (y[9] ** 2 + y[10] ** 2)
                       + self.ja * y[8] ** 2 + self.jb * y[11] ** 2 + self.jr * thd ** 2)
 
+    def forces_and_rates(self, t: float, y: np.ndarray, modes: ContactModes, torque_law: TorqueLaw
+                         ) -> tuple[list[tuple[float, float]], float, list[float]]:
+        """`ground_forces` and `dae_rhs` (as a list) of one DAE state from one force evaluation."""
+        yl = y.tolist()
+        q, v, s = yl[0:6], yl[6:12], yl[12:20]
+        f, ds, tau, forces = self.applied_forces(t, q, v, s, modes, torque_law)
+        return forces, tau, v + self._fast_accelerations(q, v, f) + ds
+
     def ground_forces(self, t: float, y: np.ndarray, modes: ContactModes, torque_law: TorqueLaw
                       ) -> tuple[list[tuple[float, float]], float]:
         """Per-corner ground forces and the hinge torque of a DAE state [N, N m]."""

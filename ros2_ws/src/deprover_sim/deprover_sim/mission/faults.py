@@ -40,8 +40,11 @@ import yaml
 from deprover_control.controller import COMMANDED_SAFE_REASON
 from deprover_control.enums import ControllerStateId, EventCode
 
-# the scenario every fault runs in: one hop, 150 s of sim time (the faults strike ~2 s of wall
-# time after the goals are queued, in the hop's push or flight)
+# the scenario every fault runs in: one hop, 150 s of sim time. Injected faults strike at a tick;
+# a process fault (kill, stop) strikes ~2 s of wall time after the goals are queued, so its
+# mission ticks at 50 Hz throughout (the multi-rate schedule flies the whole scenario in ~1 s of
+# wall time): 7,500 ticks, the strike in the hop's push or flight
+WALL_PACED = {'thermal_controller': {'multirate': False}}
 SCENARIO = {'name': 'fault', 'hops': 1, 'duration_s': 150.0, 'heartbeat_timeout_s': 3.0,
             'node_overrides': {'plant': {'truth_rate_hz': 10.0, 'clock_every_ticks': 5}}}
 NODE_EXECUTABLES = {'plant': 'deprover_sim/plant', 'attitude_estimator': 'deprover_control/attitude_estimator',
@@ -118,7 +121,8 @@ def _read_until(proc: subprocess.Popen, text: str, timeout_s: float) -> bool:
 
 def _scenario(fault: Fault) -> dict:
     doc = json.loads(json.dumps(SCENARIO))
-    for node, params in fault.overrides.items():
+    overrides = {**(WALL_PACED if fault.action != 'inject' else {}), **fault.overrides}
+    for node, params in overrides.items():
         doc['node_overrides'].setdefault(node, {}).update(params)
     return {'mission': doc}
 

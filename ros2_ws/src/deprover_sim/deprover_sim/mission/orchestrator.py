@@ -34,6 +34,7 @@ from deprover_sim.system.graph import SHARED, parameter_names, start_process, wi
 NODE_NAMES = ('plant', 'attitude_estimator', 'thermal_controller', 'motor_driver', 'bag_recorder')
 BRIDGE = 'foxglove_bridge'      # the live view, a process of its own when asked for (--foxglove)
 END_QUIET_S = 1.0       # wall time after the last tick before the nodes are stopped
+RESULT_GRACE_S = 1.0    # wall time for hop results sent at the last ticks to arrive (delivery, not data)
 MISSION_KEYS = {
     'name': str, 'hops': int, 'target_distance_m': float, 'hop_torque_nm': float, 'duration_s': float,
     'realtime': bool, 'heartbeat_timeout_s': float, 'startup_timeout_s': float, 'hop_timeout_s': float,
@@ -480,12 +481,17 @@ class Mission:
             code = self._live_view_verdict(code, summary)
             (self.out / 'summary.json').write_text(json.dumps(summary, indent=2, default=float))
             if self.cfg.compare_passive and not self.cfg.passive:
-                code = self._compare_passive(code, summary)
-                (self.out / 'summary.json').write_text(json.dumps(summary, indent=2, default=float))
+                if code == 0:
+                    code = self._compare_passive(code, summary)
+                    (self.out / 'summary.json').write_text(json.dumps(summary, indent=2, default=float))
+                else:
+                    self.say('[mission] the active run failed: no passive comparison')
             if self.cfg.passive or self.cfg.compare_passive:
                 self.say(f"[mission] summary of the {'passive' if self.cfg.passive else 'active'} rover:")
             self.say(format_summary(summary))
             self.say(f'[mission] bag {self.bag}, plots {self.out / "plots"}, summary {self.out / "summary.json"}')
+            if code != 0:          # the verdict last, where a reader of the console looks
+                self.say(f"[mission] FAILED (exit {code}): {summary['end_reason']}")
         return code, summary
 
     def _live_view_verdict(self, code: int, summary: dict) -> int:
@@ -649,8 +655,12 @@ class Mission:
         ok, why = link.queue_hops(goals, cfg.name)
         if not ok:
             raise Stop(1, f'scheduling: {why}')
-        self.say(f'[mission] {len(goals)} hop goal(s) queued' + (': ' if goals else '') + ', '.join(
-            f'at {g.start_time_s:g} s' if g.start == HopStart.AT_TIME else 'when settled' for g in goals))
+        if self.traverse:
+            self.say(f'[mission] traverse to x = {cfg.target_x_m:+.3f} m: {len(goals)} goal(s) queued, each when '
+                     f'settled (up to max_hops; once at the target the rest end at once)')
+        else:
+            self.say(f'[mission] {len(goals)} hop goal(s) queued' + (': ' if goals else '') + ', '.join(
+                f'at {g.start_time_s:g} s' if g.start == HopStart.AT_TIME else 'when settled' for g in goals))
         link.start()
         self.ticking_since = time.monotonic()
         done, failures, last_print, t_last = 0, [], 0.0, time.monotonic()
@@ -669,7 +679,7 @@ class Mission:
                     self.say(f'[mission] traverse: onboard estimate x = {res.landing_x_m:+.3f} m after goal {done} '
                              f'(target {cfg.target_x_m:+.3f} m)')
             if done < len(goals):
-                self._sim_limit(link, done, len(goals))
+                self._sim_limit(link, len(goals))
             if time.monotonic() - last_print > 2.0:
                 last_print = time.monotonic()
                 self.say(f'[mission] t = {link.sim_time_s():7.1f} s  hops {done}/{len(goals)}  '
@@ -724,10 +734,19 @@ class Mission:
         figure = link.plant_ticking_wall_s()
         return figure if figure is not None else time.monotonic() - self.ticking_since
 
-    def _sim_limit(self, link, done: int, total: int) -> None:
+    def _sim_limit(self, link, total: int) -> None:
+        """At the sim-time limit with goals open: a result the controller sent at one of the last
+        ticks may still be on its way (the action's result and the plant's SIMULATION_END event
+        travel on different channels); collect those, then fail for the goals still open."""
         if link.sim_ended():
+            deadline = time.monotonic() + RESULT_GRACE_S
+            while link.hops_done() < total and time.monotonic() < deadline:
+                link.spin(0.02)
+            if link.hops_done() == total:
+                return                          # every goal done before the end: the loop reports them
             self.tick_wall_s = self._tick_wall_s(link)
-            raise Stop(1, f'sim time limit {self.cfg.duration_s:g} s reached with {done} of {total} hops done')
+            raise Stop(1, f'sim time limit {self.cfg.duration_s:g} s reached with {link.hops_done()} of {total} '
+                          f'hops done')
 
 
 def make_output_folder(out: Path) -> None:

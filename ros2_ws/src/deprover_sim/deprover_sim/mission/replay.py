@@ -106,6 +106,7 @@ def replay(path: Path, controller_overrides: dict | None = None, estimator_overr
     temps = sorted(data['/temperature'], key=_stamp)
     actions = recorded_actions(data['/events'])
 
+    from rclpy.serialization import deserialize_message, serialize_message
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     lease = DomainLease()
     context = Context()
@@ -118,8 +119,18 @@ def replay(path: Path, controller_overrides: dict | None = None, estimator_overr
         ctl = make_node(context, 'thermal_controller', **{**ran.get('thermal_controller', {}),
                                                           **(controller_overrides or {})})
         estimates, commands = {}, {}
-        est.pub.publish = lambda m: (estimates.__setitem__(_stamp(m), m), ctl._add('attitude', m))
-        ctl.cmd_pub.publish = lambda m: commands.__setitem__(_stamp(m), m)
+
+        def delivered(m):
+            """What a subscriber receives: a copy through the wire format (the nodes refill one
+            message object per tick)."""
+            return deserialize_message(serialize_message(m), type(m))
+
+        def on_estimate(m) -> None:
+            m = delivered(m)
+            estimates[_stamp(m)] = m
+            ctl._add('attitude', m)
+        est.pub.publish = on_estimate
+        ctl.cmd_pub.publish = lambda m: commands.__setitem__(_stamp(m), delivered(m))
         ctl.state_pub.publish = lambda m: None
         for node in (est, ctl):
             node.health.events.publish = lambda m: None
