@@ -66,14 +66,19 @@ class ContactDynamics:
             self._params = compiled.model_params(model)
             self._mode = np.zeros(N_CORNERS, dtype=np.int64)
             self._dir = np.zeros(N_CORNERS)
+            self._mirrored: tuple[list, list] = ([], [])     # the modes the arrays hold (none yet)
             self._spec_cache = (None, None)
         self._stages_for = (None, None)          # (tolerances, the compiled step built for them)
 
     def _mirror(self) -> None:
-        """The compiled core's copy of the contact state (taken at every compiled read)."""
+        """The compiled core's copy of the contact state (taken at every compiled read; the
+        arrays rewritten only when the modes have changed since the last read)."""
         if self.compiled is not None:
-            self._mode[:] = self.modes.mode
-            self._dir[:] = self.modes.slip_dir
+            mode, slip_dir = self.modes.mode, self.modes.slip_dir
+            if mode != self._mirrored[0] or slip_dir != self._mirrored[1]:
+                self._mode[:] = mode
+                self._dir[:] = slip_dir
+                self._mirrored = (list(mode), list(slip_dir))
 
     def _law_spec(self):
         """The present torque law as the compiled core takes it, or None (Python only)."""

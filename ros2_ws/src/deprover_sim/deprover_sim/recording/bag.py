@@ -167,7 +167,9 @@ class BagWriter:
     Crash-safe: a chunk is closed and flushed to the file once its messages span CHUNK_SPAN_NS
     of log (sim) time, and by `flush()` (the recorder calls it every second of wall time), so a
     writer killed at any moment leaves complete chunks up to the last second; `salvage` and
-    `scripts/deprover recover` rebuild a closed bag from them."""
+    `scripts/deprover recover` rebuild a closed bag from them. Messages wait in a list until
+    their chunk is written (the open chunk was in memory before too): a message costs one
+    append, and the chunk's records are packed at once, the bytes rosbags' writer would give."""
 
     def __init__(self, path: Path, topics: dict[str, tuple[str, str]] = TOPICS, typestore=None) -> None:
         self.path = Path(path)
