@@ -1014,16 +1014,16 @@ class ThermalControllerCore:
         else:
             self.law_open, self.cold_hold = decide(self.law, was_open, self.cold_hold, x.attitude_rad, self.temp_k)
         thermostat = self.cfg.policy == 'thermostat'
-        at = f'theta_R = {math.degrees(x.attitude_rad):.1f} deg'
         if self.law_open:
             if self.state != S.OPEN:
+                at = f'theta_R = {math.degrees(x.attitude_rad):.1f} deg'
                 self._go(S.OPEN, f'{why}: ' + (f'opening cools ({at}, {celsius(self.temp_k):.1f} degC)' if thermostat
                                                else f'radiator faces space ({at})'))
-        else:
+        elif self.state != S.FLIGHT_CLOSED:
+            at = f'theta_R = {math.degrees(x.attitude_rad):.1f} deg'
             reason = ('cold guard' if self.cold_hold else
                       f'opening would not cool ({at})' if thermostat else f'radiator faces the surface ({at})')
-            if self.state != S.FLIGHT_CLOSED:
-                self._go(S.FLIGHT_CLOSED, f'{why}: {reason}')
+            self._go(S.FLIGHT_CLOSED, f'{why}: {reason}')
 
     def _settle(self, x: Inputs) -> None:
         c = self.cfg

@@ -96,11 +96,35 @@ def attitude_open(cfg: LawConfig, was_open, theta_r_rad):
 
 def decide(cfg: LawConfig, was_open, cold_hold, theta_r_rad, temp_k):
     """Next (open, cold_hold) for attitude theta_R [rad] and temperature [K], given the last."""
+    if _all_floats(theta_r_rad, temp_k, cfg.theta_th1_rad, cfg.theta_th2_rad, cfg.hysteresis_rad,
+                   cfg.cold_guard_k, cfg.cold_release_k):
+        return _decide_scalar(cfg, bool(was_open), bool(cold_hold), theta_r_rad, temp_k)
     cold = cold_hold_next(cfg, cold_hold, temp_k)
     is_open = ~cold & attitude_open(cfg, was_open, theta_r_rad)
     if np.ndim(is_open) == 0:
         return bool(is_open), bool(cold)
     return is_open, cold
+
+
+def _all_floats(*values) -> bool:
+    return all(isinstance(v, float) for v in values)
+
+
+def _decide_scalar(cfg: LawConfig, was_open: bool, cold_hold: bool, theta: float, temp_k: float) -> tuple[bool, bool]:
+    """`decide` of one rover (the controller's per-tick call): the same comparisons on the same
+    numbers with math instead of numpy (Python's float % is numpy's mod: floored, fmod-based;
+    tests/control/test_thermal_law_scalar.py holds them equal)."""
+    th1, th2, h = cfg.theta_th1_rad, cfg.theta_th2_rad, cfg.hysteresis_rad
+
+    def inside(lo: float, hi: float) -> bool:
+        off = (theta - lo) % TWO_PI
+        return off > 0.0 and off < (hi - lo) % TWO_PI
+    cold = temp_k < cfg.cold_release_k if cold_hold else temp_k < cfg.cold_guard_k
+    full = th1 == 0.0 and th2 == TWO_PI
+    empty = (th2 - th1) % TWO_PI == 0.0 and not full
+    wide_full = not empty and (th2 - th1) % TWO_PI + 2.0 * h >= TWO_PI
+    hot = inside(th1, th2) if was_open else (inside(th1 - h, th2 + h) or wide_full)
+    return (not cold) and (not full) and ((not hot) or empty), cold
 
 
 def initial_decision(cfg: LawConfig, theta_r_rad, temp_k):
