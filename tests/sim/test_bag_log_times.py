@@ -82,14 +82,53 @@ def test_a_killed_writer_leaves_every_message_older_than_a_second_on_disk(tmp_pa
 
 
 def _rosbags_reference(path, topics, messages) -> None:
-    """The same messages through rosbags' own Writer.write, one chunk (closed at the end)."""
+    """The same messages through rosbags' own Writer.write, a chunk closed once its messages
+    span CHUNK_SPAN_NS (the recorder's rule) or, by rosbags itself, past 1 MiB."""
     from rosbags.rosbag2 import StoragePlugin, Writer
+
+    from deprover_sim.recording.bag import CHUNK_SPAN_NS
     writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
     writer.open()
     conns = {topic: writer.add_connection(topic, msgtype, typestore=STORE) for topic, (msgtype, _) in topics.items()}
     for topic, t_ns, data in messages:
         writer.write(conns[topic], t_ns, data)
+        chunk = writer.storage.chunk
+        if chunk.message_end_time - chunk.message_start_time >= CHUNK_SPAN_NS:
+            writer.storage.close_chunk()
     writer.close()
+
+
+def _chunks(mcap: bytes) -> int:
+    from deprover_sim.recording.salvage import scan_mcap
+    import tempfile
+    from pathlib import Path
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / 'x.mcap'
+        path.write_bytes(mcap)
+        return scan_mcap(path).chunks
+
+
+def test_the_batched_writer_keeps_rosbags_chunks_past_a_mebibyte_and_a_second(tmp_path):
+    # 50 kB payloads at 50 Hz for 3 s (chunks closed by size, ~21 messages each) with a small
+    # stamped stream beside them (chunks closed by their 1 s span): the same chunks, the same bytes
+    topics = {'/temperature': TOPICS['/temperature'], '/clock': TOPICS['/clock']}
+    big = bytes(range(256)) * 200
+    messages = []
+    for i in range(150):
+        t_ns = i * 20_000_000
+        messages.append(('/temperature', t_ns, big[i % 7:]))
+        if i % 3 == 0:
+            messages.append(('/clock', t_ns + 5, _serialize('rosgraph_msgs/msg/Clock', sec=0, nsec=t_ns + 5)))
+    bag = BagWriter(tmp_path / 'ours' / 'bag', topics, STORE)
+    for topic, t_ns, data in messages:
+        bag.write(topic, t_ns, data)
+    bag.close()
+    (tmp_path / 'ref').mkdir()
+    _rosbags_reference(tmp_path / 'ref' / 'bag', topics, messages)
+    ours, ref = (next((tmp_path / name / 'bag').glob('*.mcap')).read_bytes() for name in ('ours', 'ref'))
+    assert _chunks(ref) > 7 and _chunks(ours) == _chunks(ref)
+    assert ours == ref
+    assert {t: c.count for t, c in bag.counts.items()} == {'/temperature': 150, '/clock': 50}
 
 
 def test_the_batched_writer_writes_the_bytes_rosbags_writes(tmp_path):
@@ -111,3 +150,37 @@ def test_the_batched_writer_writes_the_bytes_rosbags_writes(tmp_path):
     _rosbags_reference(tmp_path / 'ref' / 'bag', topics, messages)
     ours, ref = (next((tmp_path / name / 'bag').glob('*.mcap')).read_bytes() for name in ('ours', 'ref'))
     assert len(ours) == len(ref) and ours == ref
+
+
+def test_a_signal_during_a_chunk_write_is_delivered_after_it():
+    # the recorder's nodes turn SIGINT into KeyboardInterrupt; inside signals_deferred it must not
+    # land (half a record would misalign the file), from this thread or any other, and it must
+    # not be lost
+    import os
+    import signal
+    import threading
+    import time
+
+    import pytest
+
+    from deprover_sim.recording.bag import signals_deferred
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        for sender in ('this thread', 'another thread'):
+            reached = []
+            with pytest.raises(KeyboardInterrupt):
+                with signals_deferred():
+                    if sender == 'this thread':
+                        signal.raise_signal(signal.SIGINT)
+                    else:
+                        t = threading.Thread(target=os.kill, args=(os.getpid(), signal.SIGINT))
+                        t.start()
+                        t.join()
+                    deadline = time.monotonic() + 0.2
+                    while time.monotonic() < deadline:       # bytecodes run: a handler could fire
+                        pass
+                    reached.append(sender)
+            assert reached == [sender]
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    finally:
+        signal.signal(signal.SIGINT, old)

@@ -97,7 +97,7 @@ def attitude_open(cfg: LawConfig, was_open, theta_r_rad):
 def decide(cfg: LawConfig, was_open, cold_hold, theta_r_rad, temp_k):
     """Next (open, cold_hold) for attitude theta_R [rad] and temperature [K], given the last."""
     if _all_floats(theta_r_rad, temp_k, cfg.theta_th1_rad, cfg.theta_th2_rad, cfg.hysteresis_rad,
-                   cfg.cold_guard_k, cfg.cold_release_k):
+                   cfg.cold_guard_k, cfg.cold_release_k) and _all_bools(was_open, cold_hold):
         return _decide_scalar(cfg, bool(was_open), bool(cold_hold), theta_r_rad, temp_k)
     cold = cold_hold_next(cfg, cold_hold, temp_k)
     is_open = ~cold & attitude_open(cfg, was_open, theta_r_rad)
@@ -108,6 +108,10 @@ def decide(cfg: LawConfig, was_open, cold_hold, theta_r_rad, temp_k):
 
 def _all_floats(*values) -> bool:
     return all(isinstance(v, float) for v in values)
+
+
+def _all_bools(*values) -> bool:
+    return all(isinstance(v, (bool, np.bool_)) for v in values)
 
 
 def _decide_scalar(cfg: LawConfig, was_open: bool, cold_hold: bool, theta: float, temp_k: float) -> tuple[bool, bool]:

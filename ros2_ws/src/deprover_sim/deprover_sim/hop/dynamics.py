@@ -68,7 +68,7 @@ class ContactDynamics:
             self._dir = np.zeros(N_CORNERS)
             self._mirrored: tuple[list, list] = ([], [])     # the modes the arrays hold (none yet)
             self._spec_cache = (None, None)
-        self._stages_for = (None, None)          # (tolerances, the compiled step built for them)
+        self._stages_for = (None, None)          # ((rtol, atol bytes), the compiled step built for them)
 
     def _mirror(self) -> None:
         """The compiled core's copy of the contact state (taken at every compiled read; the
@@ -117,9 +117,10 @@ class ContactDynamics:
         if self._law_spec() is None:
             return None
         tol = self.tol
-        if self._stages_for[0] is tol:          # built once per tolerance set (the plant calls per tick)
-            return self._stages_for[1]
         atol, rtol = np.broadcast_to(np.asarray(tol.atol, dtype=float), (20,)).copy(), tol.rtol
+        key = (rtol, atol.tobytes())
+        if self._stages_for[0] == key:          # built once per tolerance values (the plant calls per tick)
+            return self._stages_for[1]
         in_python = python_stages(self.rhs, tol, 20)
 
         def stages(t: float, y: np.ndarray, h: float, k1: np.ndarray):
@@ -129,7 +130,7 @@ class ContactDynamics:
             self._mirror()
             return self.compiled.dp_step(t, y, h, k1, A_MATRIX, E_ROW, atol, rtol, self._mode, self._dir,
                                          *self._params, *spec)
-        self._stages_for = (tol, stages)
+        self._stages_for = (key, stages)
         return stages
 
     # ---------------------------------------------------------------- contact state

@@ -297,6 +297,7 @@ class Mission:
         self.domain_id: int | None = None            # the leased ROS domain (printed, in the summary)
         self.ticking_since = math.nan      # wall clock at /mission/start
         self.tick_wall_s: float | None = None   # wall time from the first tick to the sim-time limit
+        self.tick_wall_source: str | None = None   # whose figure: 'plant' (its heartbeat) or 'orchestrator'
         self.live_view_error: str | None = None      # the live view (foxglove_bridge) was lost: why
         self.port = bridge_port(cfg)                # the live view's port (if cfg.foxglove)
 
@@ -452,7 +453,8 @@ class Mission:
                             'failed_node': self.failed_node, 'wall_time_s': wall,
                             'real_time_factor': summary.get('sim_time_s', sim_s) / wall if wall > 0 else None,
                             'bag': str(self.bag), 'ros_domain_id': self.domain_id, 'live_sim_time_s': sim_s,
-                            'tick_wall_s': self.tick_wall_s, 'composed': self.cfg.composed,
+                            'tick_wall_s': self.tick_wall_s, 'tick_wall_source': self.tick_wall_source,
+                            'composed': self.cfg.composed,
                             'foxglove_url': self.foxglove_url,
                             'ticks_per_s': (summary.get('message_counts', {}).get('/imu', 0) / self.tick_wall_s
                                             if self.tick_wall_s else None)})
@@ -691,8 +693,9 @@ class Mission:
             link.spin(0.05)
             self._check_nodes(link)
             self._check_faults(link)
+        ended = time.monotonic()
         link.spin(END_QUIET_S)                 # the last tick's messages reach the recorder
-        self.tick_wall_s = self._tick_wall_s(link)
+        self.tick_wall_s = self._tick_wall_s(link, ended)
         self._end(failures, f'mission complete: {len(goals)} hops, {cfg.duration_s:g} s of sim time')
 
     def _traverse_verdict(self, code: int, why: str, summary: dict) -> tuple[int, str]:
@@ -725,26 +728,29 @@ class Mission:
             raise Stop(1, f'lockstep timeout: {node} did not publish {ev.subject} in time '
                           f'(reported by {ev.source}: {ev.text}); commanded SAFE')
 
-    def _tick_wall_s(self, link) -> float:
+    def _tick_wall_s(self, link, ended: float) -> float:
         """Wall time from the first tick to the sim-time limit: the plant's own figure (its final
-        heartbeat), else from /mission/start to now (which holds the start gate's wait too)."""
+        heartbeat; `tick_wall_source` 'plant'), else from /mission/start to `ended`, when the
+        end was seen (that one holds the start gate's wait too; 'orchestrator')."""
         deadline = time.monotonic() + 1.0      # the final beat follows the SIMULATION_END event at once
         while link.plant_ticking_wall_s() is None and time.monotonic() < deadline:
             link.spin(0.02)
         figure = link.plant_ticking_wall_s()
-        return figure if figure is not None else time.monotonic() - self.ticking_since
+        self.tick_wall_source = 'plant' if figure is not None else 'orchestrator'
+        return figure if figure is not None else ended - self.ticking_since
 
     def _sim_limit(self, link, total: int) -> None:
         """At the sim-time limit with goals open: a result the controller sent at one of the last
         ticks may still be on its way (the action's result and the plant's SIMULATION_END event
         travel on different channels); collect those, then fail for the goals still open."""
         if link.sim_ended():
-            deadline = time.monotonic() + RESULT_GRACE_S
+            ended = time.monotonic()
+            deadline = ended + RESULT_GRACE_S
             while link.hops_done() < total and time.monotonic() < deadline:
                 link.spin(0.02)
             if link.hops_done() == total:
                 return                          # every goal done before the end: the loop reports them
-            self.tick_wall_s = self._tick_wall_s(link)
+            self.tick_wall_s = self._tick_wall_s(link, ended)
             raise Stop(1, f'sim time limit {self.cfg.duration_s:g} s reached with {link.hops_done()} of {total} '
                           f'hops done')
 

@@ -84,7 +84,6 @@ def stamped_first(store, msgtype: str) -> bool:
 
 def cdr_stamp_ns(data: bytes) -> int:
     """The leading stamp of a CDR payload of a `stamped_first` type [ns]."""
-    import struct
     sec, nsec = struct.unpack_from('<iI' if data[1] == 1 else '>iI', data, 4)
     return sec * 1_000_000_000 + nsec
 
@@ -142,23 +141,35 @@ CHUNK_SPAN_NS = 1_000_000_000     # a chunk is closed and flushed once it spans 
 _MESSAGE_HEAD = struct.Struct('<BQHIQQ')
 _MESSAGE_OPCODE = 0x05
 _MESSAGE_FIXED_BYTES = 2 + 4 + 8 + 8
+_MESSAGE_RECORD_BYTES = 1 + 8 + _MESSAGE_FIXED_BYTES    # a record less its payload
 _ROSBAGS_CHUNK_LIMIT = 2**20     # rosbags closes a chunk once it holds more bytes than this
 DEFERRED_SIGNALS = {signal.SIGINT, signal.SIGTERM}
 
 
 @contextmanager
 def signals_deferred():
-    """SIGINT/SIGTERM held off while a record is written: the nodes turn them into
+    """SIGINT/SIGTERM held off while records are written: the nodes turn them into
     KeyboardInterrupt, which must not land between the parts of an MCAP record (a half-written
-    record misaligns the file; a chunk closed twice duplicates messages). Delivered on exit."""
+    record misaligns the file; a chunk closed twice duplicates messages). Python runs signal
+    handlers in the main thread whichever thread the OS delivered the signal to (rclpy's DDS
+    threads included), so the handlers are swapped for one that only notes the signal; the
+    noted signals go to the handlers that were there on exit."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, DEFERRED_SIGNALS)
+    caught: list[int] = []
+    old = {sig: signal.signal(sig, lambda signum, frame: caught.append(signum)) for sig in DEFERRED_SIGNALS}
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        for sig, handler in old.items():
+            signal.signal(sig, signal.SIG_DFL if handler is None else handler)
+        for sig in caught:
+            handler = old[sig]
+            if callable(handler):
+                handler(sig, None)
+            elif handler != signal.SIG_IGN:
+                signal.raise_signal(sig)         # the default action, now
 
 
 class BagWriter:
@@ -194,6 +205,8 @@ class BagWriter:
         self._topic_of = {cid: topic for topic, cid in self._channel_ids.items()}
         self._pending: list[tuple[int, int, bytes]] = []      # (channel id, log time, CDR) not yet in a chunk
         self._pending_span = [2**63 - 1, 0]                     # their earliest and latest log time [ns]
+        self._pending_count = dict.fromkeys(self._topic_of, 0)  # channel id -> messages queued
+        self._pending_bytes = 0                                 # their records' size [bytes]
         self.latest_stamp_ns = 0
         self.closed = False
         self._storage().bio.flush()            # the file's header on disk at once
@@ -211,25 +224,27 @@ class BagWriter:
         self.write(topic, t_ns, data)
 
     def write(self, topic: str, t_ns: int, data: bytes) -> None:
-        """Queue one message for the open chunk (one list append: a signal cannot split it);
-        the chunk is written, closed and flushed once its messages span CHUNK_SPAN_NS."""
+        """Queue one message for the open chunk (one list append: a signal cannot split it).
+        The chunk is written, closed and flushed once its messages span CHUNK_SPAN_NS or its
+        records pass rosbags' 1 MiB (where rosbags' writer closed it: the same chunks)."""
         if self.closed:
             return
         t_ns = int(t_ns)
-        self._pending.append((self._channel_ids[topic], t_ns, data))
-        if t_ns < self._pending_span[0]:
-            self._pending_span[0] = t_ns
-        if t_ns > self._pending_span[1]:
-            self._pending_span[1] = t_ns
-        if self._pending_span[1] - self._pending_span[0] >= CHUNK_SPAN_NS:
+        cid = self._channel_ids[topic]
+        self._pending.append((cid, t_ns, data))
+        self._pending_count[cid] += 1
+        self._pending_bytes += _MESSAGE_RECORD_BYTES + len(data)
+        span = self._pending_span
+        if t_ns < span[0]:
+            span[0] = t_ns
+        if t_ns > span[1]:
+            span[1] = t_ns
+        if span[1] - span[0] >= CHUNK_SPAN_NS or self._pending_bytes > _ROSBAGS_CHUNK_LIMIT:
             self.flush()
 
     def pending_counts(self) -> dict[str, int]:
         """Messages per topic received and not yet in a chunk."""
-        out = dict.fromkeys(self.counts, 0)
-        for cid, _, _ in self._pending:
-            out[self._topic_of[cid]] += 1
-        return out
+        return {topic: self._pending_count[cid] for topic, cid in self._channel_ids.items()}
 
     def _storage(self):
         # rosbags' MCAP writer (rosbags pinned in requirements.txt): its open chunk and file
@@ -237,32 +252,45 @@ class BagWriter:
 
     def _write_pending(self) -> None:
         """The queued messages into the open chunk: the same records, index entries and
-        statistics as rosbags' `Writer.write` (tests/sim/test_bag_writer.py), one struct.pack a
-        message; a chunk past rosbags' 1 MiB limit is closed as rosbags closes it."""
-        pending, self._pending = self._pending, []
-        lo, hi = self._pending_span
-        self._pending_span = [2**63 - 1, 0]
+        statistics as rosbags' `Writer.write` (tests/sim/test_bag_log_times.py), one struct.pack
+        a message; a chunk past rosbags' 1 MiB limit is closed as rosbags closes it. Called with
+        signals deferred; should it raise, the messages not yet written stay queued."""
+        pending = self._pending
         if not pending:
             return
-        writer = self.writer
-        writer.min_timestamp, writer.max_timestamp = min(lo, writer.min_timestamp), max(hi, writer.max_timestamp)
-        storage, writer_counts, head = self._storage(), writer.counts, _MESSAGE_HEAD
-        stats = storage.channel_stats
-        for cid, t_ns, data in pending:
-            chunk = storage.chunk
-            storage.message_start_time = min(t_ns, storage.message_start_time)
-            storage.message_end_time = max(t_ns, storage.message_end_time)
-            stats[cid] += 1
-            chunk.message_start_time = min(t_ns, chunk.message_start_time)
-            chunk.message_end_time = max(t_ns, chunk.message_end_time)
-            bio = chunk.bio
-            chunk.msgs[cid].append((t_ns, bio.tell()))
-            bio.write(head.pack(_MESSAGE_OPCODE, _MESSAGE_FIXED_BYTES + len(data), cid, 0, t_ns, t_ns))
-            bio.write(data)
-            writer_counts[cid] += 1
-            self.counts[self._topic_of[cid]].count += 1
-            if bio.tell() > _ROSBAGS_CHUNK_LIMIT:
-                storage.close_chunk()
+        storage, writer = self._storage(), self.writer
+        writer_counts, stats, head = writer.counts, storage.channel_stats, _MESSAGE_HEAD
+        written = 0
+        try:
+            for cid, t_ns, data in pending:
+                self._write_one(storage, writer_counts, stats, head, cid, t_ns, data)
+                written += 1
+        finally:
+            del pending[:written]                # (empty unless the loop raised)
+            self._pending_count = {cid: 0 for cid in self._pending_count}
+            for cid, _, _ in pending:
+                self._pending_count[cid] += 1
+            self._pending_bytes = sum(_MESSAGE_RECORD_BYTES + len(d) for _, _, d in pending)
+            self._pending_span = [min((t for _, t, _ in pending), default=2**63 - 1),
+                                  max((t for _, t, _ in pending), default=0)]
+            # the writer's own statistics (metadata.yaml) are those of the storage's records
+            writer.min_timestamp, writer.max_timestamp = storage.message_start_time, storage.message_end_time
+
+    def _write_one(self, storage, writer_counts, stats, head, cid: int, t_ns: int, data: bytes) -> None:
+        chunk = storage.chunk
+        storage.message_start_time = min(t_ns, storage.message_start_time)
+        storage.message_end_time = max(t_ns, storage.message_end_time)
+        stats[cid] += 1
+        chunk.message_start_time = min(t_ns, chunk.message_start_time)
+        chunk.message_end_time = max(t_ns, chunk.message_end_time)
+        bio = chunk.bio
+        chunk.msgs[cid].append((t_ns, bio.tell()))
+        bio.write(head.pack(_MESSAGE_OPCODE, _MESSAGE_FIXED_BYTES + len(data), cid, 0, t_ns, t_ns))
+        bio.write(data)
+        writer_counts[cid] += 1
+        self.counts[self._topic_of[cid]].count += 1
+        if bio.tell() > _ROSBAGS_CHUNK_LIMIT:
+            storage.close_chunk()
 
     def flush(self) -> None:
         """Write the queued messages, close the open chunk (if it holds a message) and push the
