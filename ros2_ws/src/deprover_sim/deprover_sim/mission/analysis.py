@@ -424,8 +424,12 @@ def format_summary(s: dict) -> str:
     thermal = s.get('thermal_hops', 0)
     lines = [f"bag damaged           {s['bag_damage']}; figures from what was read"] if s.get('bag_damage') else []
     thermal_done = sum(1 for h in s['hops'] if h.get('thermal') and h.get('flight_time_s') is not None)
+    finished = s.get('hop_goals_finished')          # (the orchestrator's: goals the controller ended)
+    unsettled = (f" (landed; {finished} of {s['hops_commanded']} settled, the controller's end of a hop, "
+                 f"before the sim-time limit)" if finished is not None and 'target_x_m' not in s
+                 and finished < s['hops_completed'] - thermal_done else '')
     lines += [f"hops completed        {s['hops_completed'] - thermal_done} of {s['hops_commanded']} commanded"
-              + (f" + {thermal_done} of {thermal} thermal" if thermal else ''),
+              + (f" + {thermal_done} of {thermal} thermal" if thermal else '') + unsettled,
               f"distance travelled    {s['distance_travelled_m']:.3f} m in {s['sim_time_s']:.1f} s of sim time"]
     for h in s['hops']:
         if not h.get('lifted_off'):

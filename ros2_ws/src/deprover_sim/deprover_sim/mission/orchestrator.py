@@ -217,9 +217,9 @@ def _check_schedule_item(k: int, item, path) -> None:
     for key, lo, hi, rng in (('at_s', 0.0, 1e6, '[0, 1e6] s'), ('torque_nm', 0.0, 0.1, '(0, 0.1] N m')):
         if key in item:
             v = item[key]
-            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-            ok = ok and (lo <= v <= hi if key == 'at_s' else lo < v <= hi)
-            if not ok:
+            if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v):
+                raise UsageError(f'{where}.{key} = {v!r} is not a number (allowed range {rng})')
+            if not (lo <= v <= hi if key == 'at_s' else lo < v <= hi):
                 raise UsageError(f'{where}.{key} = {v!r} is outside the allowed range {rng}')
 
 
@@ -298,6 +298,7 @@ class Mission:
         self.ticking_since = math.nan      # wall clock at /mission/start
         self.tick_wall_s: float | None = None   # wall time from the first tick to the sim-time limit
         self.tick_wall_source: str | None = None   # whose figure: 'plant' (its heartbeat) or 'orchestrator'
+        self.goals_finished: int | None = None    # hop goals the controller had ended at the sim-time limit
         self.live_view_error: str | None = None      # the live view (foxglove_bridge) was lost: why
         self.port = bridge_port(cfg)                # the live view's port (if cfg.foxglove)
 
@@ -454,6 +455,7 @@ class Mission:
                             'real_time_factor': summary.get('sim_time_s', sim_s) / wall if wall > 0 else None,
                             'bag': str(self.bag), 'ros_domain_id': self.domain_id, 'live_sim_time_s': sim_s,
                             'tick_wall_s': self.tick_wall_s, 'tick_wall_source': self.tick_wall_source,
+                            'hop_goals_finished': self.goals_finished,
                             'composed': self.cfg.composed,
                             'foxglove_url': self.foxglove_url,
                             'ticks_per_s': (summary.get('message_counts', {}).get('/imu', 0) / self.tick_wall_s
@@ -694,6 +696,7 @@ class Mission:
             self._check_nodes(link)
             self._check_faults(link)
         ended = time.monotonic()
+        self.goals_finished = done
         link.spin(END_QUIET_S)                 # the last tick's messages reach the recorder
         self.tick_wall_s = self._tick_wall_s(link, ended)
         self._end(failures, f'mission complete: {len(goals)} hops, {cfg.duration_s:g} s of sim time')
@@ -751,6 +754,7 @@ class Mission:
             if link.hops_done() == total:
                 return                          # every goal done before the end: the loop reports them
             self.tick_wall_s = self._tick_wall_s(link, ended)
+            self.goals_finished = link.hops_done()
             raise Stop(1, f'sim time limit {self.cfg.duration_s:g} s reached with {link.hops_done()} of {total} '
                           f'hops done')
 
