@@ -106,11 +106,17 @@ def predict_touchdown_s(rover: RoverDescription, z0: float, vz: float, since_s: 
     if not closed or not (math.isfinite(phi_now) and math.isfinite(omega)):
         return t_early
 
-    corners = _corners_in_b(rover, 0.0)
+    # gap(t) = z_c(t) - reach(phi(t)), written out for the closed rover's eight corners (the same
+    # products and minimum as `reach_m`; up to ~100 evaluations a prediction, one a tick in flight)
+    (x0, q0), (x1, q1), (x2, q2), (x3, q3), (x4, q4), (x5, q5), (x6, q6), (x7, q7) = _corners_in_b(rover, 0.0)
+    cos, sin = math.cos, math.sin
 
     def gap(t: float) -> float:
         z_c = z0 + vz * t - 0.5 * g * t * t
-        return z_c - _reach(corners, phi_now + omega * (t - since_s))
+        phi = phi_now + omega * (t - since_s)
+        c, s = cos(phi), sin(phi)
+        return z_c - -min(s * x0 + c * q0, s * x1 + c * q1, s * x2 + c * q2, s * x3 + c * q3,
+                           s * x4 + c * q4, s * x5 + c * q5, s * x6 + c * q6, s * x7 + c * q7)
 
     lo = max(t_early, since_s)
     if gap(lo) <= 0.0:

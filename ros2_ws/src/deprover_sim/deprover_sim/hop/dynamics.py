@@ -117,10 +117,10 @@ class ContactDynamics:
         if self._law_spec() is None:
             return None
         tol = self.tol
-        atol, rtol = np.broadcast_to(np.asarray(tol.atol, dtype=float), (20,)).copy(), tol.rtol
-        key = (rtol, atol.tobytes())
+        key = (tol.rtol, np.asarray(tol.atol, dtype=float).tobytes())
         if self._stages_for[0] == key:          # built once per tolerance values (the plant calls per tick)
             return self._stages_for[1]
+        atol, rtol = np.broadcast_to(np.asarray(tol.atol, dtype=float), (20,)).copy(), tol.rtol
         in_python = python_stages(self.rhs, tol, 20)
 
         def stages(t: float, y: np.ndarray, h: float, k1: np.ndarray):
