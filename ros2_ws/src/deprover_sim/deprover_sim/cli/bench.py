@@ -122,6 +122,11 @@ def bench_mission(repeat: int) -> dict:
     return out
 
 
+def bench_tick(repeat: int) -> dict:
+    from deprover_sim.cli.bench_tick import tick_profile
+    return tick_profile()
+
+
 def bench_foxglove(repeat: int) -> dict:
     from deprover_sim.cli.bench_graph import live_view_cost
     return live_view_cost()
@@ -153,7 +158,7 @@ def bench_campaign(repeat: int) -> dict:
 
 SECTIONS: dict[str, Callable[[int], dict]] = {'hop': bench_hop, 'thermal': bench_thermal, 'graph': bench_graph,
                                               'mission': bench_mission, 'campaign': bench_campaign,
-                                              'foxglove': bench_foxglove}
+                                              'foxglove': bench_foxglove, 'tick': bench_tick}
 
 LABELS = {
     'hop_wall_s': 'nominal hop, start to first touchdown, compiled core [s]',
@@ -195,6 +200,10 @@ LABELS = {
     'live_view_rtf_foxglove_stalled_viewer': '  with a client on every channel that never reads [x real time]',
     'live_view_rtf_ratio': '  with / without the live view, no client (ratio)',
     'mission_rtf': 'default mission through the orchestrator [x real time]',
+    'tick_inprocess_ticks_per_s': 'composed graph in this process, 50 Hz hop, callbacks timed [ticks/s]',
+    'tick_us_per_tick': '  wall time a tick [us]',
+    'tick_us_in_callbacks': '  of it in subscription and timer callbacks [us]',
+    'tick_us_by_callback': '  per callback [us a tick]',
     'mission_wall_s': '  its wall time, start-up and analysis included [s]',
 }
 
