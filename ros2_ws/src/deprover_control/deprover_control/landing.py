@@ -56,13 +56,8 @@ def _corners_in_b(rover: RoverDescription, theta: float) -> tuple[tuple[float, f
 
 def reach_m(rover: RoverDescription, phi_b: float, theta: float = 0.0) -> float:
     """Depth of the lowest corner below the centre of mass [m]."""
-    return _reach(_corners_in_b(rover, theta), phi_b)
-
-
-def _reach(corners: tuple[tuple[float, float], ...], phi_b: float) -> float:
-    """`reach_m` of the corner set `_corners_in_b` gives (looked up once per prediction)."""
     c, s = math.cos(phi_b), math.sin(phi_b)
-    return -min([s * x + c * z for x, z in corners])
+    return -min([s * x + c * z for x, z in _corners_in_b(rover, theta)])
 
 
 @functools.lru_cache(maxsize=16)

@@ -192,13 +192,13 @@ class TwoBodyModel:
     def dae_rhs(self, t: float, y: np.ndarray, modes: ContactModes, torque_law: TorqueLaw,
                 augmented: bool = False) -> np.ndarray:
         """dy/dt of the DAE state y = [q(6), qd(6), s(8)]."""
+        if not augmented:
+            return np.array(self.forces_and_rates(t, y, modes, torque_law)[2])
         yl = y.tolist()
         q, v, s = yl[0:6], yl[6:12], yl[12:20]
         f, ds, _, _ = self.applied_forces(t, q, v, s, modes, torque_law)
-        if augmented:
-            acc, _ = self.dae_accelerations(q, v, f, True)
-            return np.array(v + acc + ds)
-        return np.array(v + self._fast_accelerations(q, v, f) + ds)
+        acc, _ = self.dae_accelerations(q, v, f, True)
+        return np.array(v + acc + ds)
 
     def _fast_accelerations(self, q: list[float], v: list[float], f: list[float]) -> list[float]:
         """`dae_accelerations` written out by hand (the hot loop: same algebra, no lists)."""

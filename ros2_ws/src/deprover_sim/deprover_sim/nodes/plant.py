@@ -144,7 +144,8 @@ class PlantNode(Node):
         self.wait_start = 0.0
         self.finished = False
         self.started = False
-        self.ticking_wall_ns: tuple[int, int | None] | None = None   # wall time of the first tick, of the end
+        self.first_tick_wall_ns: int | None = None   # steady clock at the first tick (supervisors' figure)
+        self.end_wall_ns: int | None = None          # ... and at the sim-time limit
         delay_ns = seconds_to_ns(s.start_delay_s)
         self.gate = (StartGate.for_graph(s.extra_subscribers, delay_ns, s.wait_for_start) if s.wait_for_peers
                      else StartGate({}, 0, delay_ns, s.wait_for_start))
@@ -165,7 +166,7 @@ class PlantNode(Node):
             if not self.gate.missing(subs, self.pwm_sub.get_publisher_count(), time.monotonic_ns() - self.created_ns,
                                      self.go):
                 self.started = True
-                self.ticking_wall_ns = (time.monotonic_ns(), None)
+                self.first_tick_wall_ns = time.monotonic_ns()
                 self.publish_tick()
             return False
         return True
@@ -211,7 +212,7 @@ class PlantNode(Node):
                 Severity.ACTIVITY_HI, EventCode.SIMULATION_END,
                 f'simulation ended at t = {self.core.t_ns / NS_PER_S:.2f} s ({self.missed} missed ticks)',
                 sim_time_s=self.core.t_ns / NS_PER_S, missed=self.missed))
-            self.ticking_wall_ns = (self.ticking_wall_ns[0], time.monotonic_ns())
+            self.end_wall_ns = time.monotonic_ns()
             self.health.beat()          # the final values at once (ticking_wall_s for supervisors)
             return
         self.publish_tick()
@@ -266,10 +267,8 @@ class PlantNode(Node):
     def progress(self) -> dict[str, str]:
         """The heartbeat's values: where the simulation is (for supervisors; not tick data)."""
         tr = self.core.truth
-        ticking = ''
-        if self.ticking_wall_ns is not None:
-            first, end = self.ticking_wall_ns
-            ticking = f'{((end or time.monotonic_ns()) - first) / NS_PER_S:.6f}'
+        ticking = '' if self.first_tick_wall_ns is None else \
+            f'{((self.end_wall_ns or time.monotonic_ns()) - self.first_tick_wall_ns) / NS_PER_S:.6f}'
         return {'sim_time_s': f'{self.core.t_ns / NS_PER_S:.3f}', 'missed_ticks': str(self.missed),
                 'ticking_wall_s': ticking,          # wall time from the first tick (to the end, once finished)
                 'com_x_m': f'{tr.com[0]:.6f}', 'temperature_c': f'{celsius(tr.temperature_k):.3f}',

@@ -204,9 +204,7 @@ class BagWriter:
         self._channel_ids = {topic: conn.id for topic, conn in self.connections.items()}
         self._topic_of = {cid: topic for topic, cid in self._channel_ids.items()}
         self._pending: list[tuple[int, int, bytes]] = []      # (channel id, log time, CDR) not yet in a chunk
-        self._pending_span = [2**63 - 1, 0]                     # their earliest and latest log time [ns]
-        self._pending_count = dict.fromkeys(self._topic_of, 0)  # channel id -> messages queued
-        self._pending_bytes = 0                                 # their records' size [bytes]
+        self._recount_pending()
         self.latest_stamp_ns = 0
         self.closed = False
         self._storage().bio.flush()            # the file's header on disk at once
@@ -255,39 +253,43 @@ class BagWriter:
         statistics as rosbags' `Writer.write` (tests/sim/test_bag_log_times.py), one struct.pack
         a message; a chunk past rosbags' 1 MiB limit is closed as rosbags closes it. Called with
         signals deferred; should it raise, the messages not yet written stay queued."""
-        pending = self._pending
-        if not pending:
+        if not self._pending:
             return
         storage, writer = self._storage(), self.writer
-        writer_counts, stats, head = writer.counts, storage.channel_stats, _MESSAGE_HEAD
         written = 0
         try:
-            for cid, t_ns, data in pending:
-                self._write_one(storage, writer_counts, stats, head, cid, t_ns, data)
+            for cid, t_ns, data in self._pending:
+                self._write_one(cid, t_ns, data)
                 written += 1
         finally:
-            del pending[:written]                # (empty unless the loop raised)
-            self._pending_count = {cid: 0 for cid in self._pending_count}
-            for cid, _, _ in pending:
-                self._pending_count[cid] += 1
-            self._pending_bytes = sum(_MESSAGE_RECORD_BYTES + len(d) for _, _, d in pending)
-            self._pending_span = [min((t for _, t, _ in pending), default=2**63 - 1),
-                                  max((t for _, t, _ in pending), default=0)]
+            del self._pending[:written]          # (empty unless the loop raised)
+            self._recount_pending()
             # the writer's own statistics (metadata.yaml) are those of the storage's records
             writer.min_timestamp, writer.max_timestamp = storage.message_start_time, storage.message_end_time
 
-    def _write_one(self, storage, writer_counts, stats, head, cid: int, t_ns: int, data: bytes) -> None:
+    def _recount_pending(self) -> None:
+        """The queue's per-channel counts, record bytes and log-time span, from the queue."""
+        self._pending_count = dict.fromkeys(self._topic_of, 0)   # channel id -> messages queued
+        for cid, _, _ in self._pending:
+            self._pending_count[cid] += 1
+        self._pending_bytes = sum(_MESSAGE_RECORD_BYTES + len(d) for _, _, d in self._pending)   # [bytes]
+        self._pending_span = [min((t for _, t, _ in self._pending), default=2**63 - 1),   # [ns]
+                              max((t for _, t, _ in self._pending), default=0)]
+
+    def _write_one(self, cid: int, t_ns: int, data: bytes) -> None:
+        """One Message record into the open chunk, with rosbags' index entry and statistics."""
+        storage = self._storage()
         chunk = storage.chunk
         storage.message_start_time = min(t_ns, storage.message_start_time)
         storage.message_end_time = max(t_ns, storage.message_end_time)
-        stats[cid] += 1
+        storage.channel_stats[cid] += 1
         chunk.message_start_time = min(t_ns, chunk.message_start_time)
         chunk.message_end_time = max(t_ns, chunk.message_end_time)
         bio = chunk.bio
         chunk.msgs[cid].append((t_ns, bio.tell()))
-        bio.write(head.pack(_MESSAGE_OPCODE, _MESSAGE_FIXED_BYTES + len(data), cid, 0, t_ns, t_ns))
+        bio.write(_MESSAGE_HEAD.pack(_MESSAGE_OPCODE, _MESSAGE_FIXED_BYTES + len(data), cid, 0, t_ns, t_ns))
         bio.write(data)
-        writer_counts[cid] += 1
+        self.writer.counts[cid] += 1
         self.counts[self._topic_of[cid]].count += 1
         if bio.tell() > _ROSBAGS_CHUNK_LIMIT:
             storage.close_chunk()
