@@ -15,13 +15,13 @@ import time
 from dataclasses import dataclass
 
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
 from deprover_control.estimator import AttitudeEstimatorCore, EstimatorConfig
 from deprover_control.events import lockstep_timeout
 from deprover_control.nodes.common import (STATE_QOS, Health, declare, publisher_qos, reject_unknown_parameters,
                                            run_node, sensor_qos, set_stamp, to_ns)
+from deprover_control.nodes.intra import DeproverNode
 from deprover_control.params import spec
 from deprover_control.rover import RoverDescription
 from deprover_control.ticks import Tick, TickAssembler, sample_due
@@ -39,7 +39,7 @@ class EstimatorNodeSettings:
                                      lo=0.01, hi=600.0)
 
 
-class AttitudeEstimatorNode(Node):
+class AttitudeEstimatorNode(DeproverNode):
     # the config classes whose parameters it declares (also listed by --help)
     PARAMETERS = (EstimatorConfig, RoverDescription, EstimatorNodeSettings)
 
@@ -106,7 +106,7 @@ class AttitudeEstimatorNode(Node):
         est = self.core.step(tick.stamp_ns, gyro, accel, contacts, hinge, sun, gyro_angle_rad=angle)
         for ev in est.events:
             self.health.event(ev)
-        out = self._out                 # one message, refilled each tick (publish serialises at once)
+        out = self.outgoing(self._out, AttitudeEstimate)   # refilled each tick (publish serialises at once)
         out.attitude_rad, out.rate_radps, out.covariance = est.attitude_rad, est.rate_radps, list(est.covariance)
         out.phase, out.time_since_liftoff_s = int(est.phase), est.time_since_liftoff_s
         out.liftoff_vx_mps, out.liftoff_vz_mps = est.liftoff_vx_mps, est.liftoff_vz_mps

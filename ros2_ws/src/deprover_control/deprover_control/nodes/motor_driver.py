@@ -14,7 +14,6 @@ import time
 from dataclasses import dataclass
 
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from deprover_control.enums import EventCode, Severity
@@ -22,6 +21,7 @@ from deprover_control.events import CoreEvent, lockstep_timeout
 from deprover_control.motor_control import Command, CommandMatcher, DriverConfig, MotorDriverCore, MotorModel
 from deprover_control.nodes.common import (COMMAND_QOS, Health, declare, publisher_qos, reject_unknown_parameters,
                                            run_node, sensor_qos, set_stamp, to_ns)
+from deprover_control.nodes.intra import DeproverNode
 from deprover_control.params import spec
 from deprover_msgs.msg import DeploymentCommand, MotorPwm
 
@@ -35,7 +35,7 @@ class DriverNodeSettings:
                                  's', lo=0.01, hi=600.0)
 
 
-class MotorDriverNode(Node):
+class MotorDriverNode(DeproverNode):
     # the config classes whose parameters it declares (also listed by --help)
     PARAMETERS = (DriverConfig, MotorModel, DriverNodeSettings)
 

@@ -18,7 +18,6 @@ from dataclasses import dataclass, replace
 
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from sensor_msgs.msg import JointState, Temperature
 
 from deprover_control.controller import (ControllerConfig, HopGoal, HopOutcome, Inputs, Output,
@@ -28,6 +27,7 @@ from deprover_control.enums import (ControllerStateId, EventCode, HopMode, HopSt
 from deprover_control.events import CoreEvent, lockstep_timeout
 from deprover_control.nodes.common import (COMMAND_QOS, HOP_RESULT_QOS, STATE_QOS, Health, declare, publisher_qos,
                                            reject_unknown_parameters, run_node, sensor_qos, set_stamp, to_ns, to_stamp)
+from deprover_control.nodes.intra import DeproverNode
 from deprover_control.params import spec
 from deprover_control.rover import RoverDescription
 from deprover_control.traverse import TraverseConfig
@@ -60,7 +60,7 @@ class ControllerNodeSettings:
                                              'is never published (-1: never)', lo=-1)
 
 
-class ThermalControllerNode(Node):
+class ThermalControllerNode(DeproverNode):
     # the config classes whose parameters it declares (also listed by --help)
     PARAMETERS = (ControllerConfig, RoverDescription, TraverseConfig, ControllerNodeSettings)
 
@@ -173,7 +173,7 @@ class ThermalControllerNode(Node):
             if key != self.last_cmd:
                 self.sequence += 1
                 self.last_cmd = key
-            msg = self._cmd                 # one message, refilled (publish serialises at once)
+            msg = self.outgoing(self._cmd, DeploymentCommand)   # refilled (publish serialises at once)
             msg.mode, msg.target, msg.max_torque_nm = int(c.mode), c.target, c.max_torque_nm
             msg.max_rate_radps, msg.sequence, msg.control_period_ns = c.max_rate_radps, self.sequence, int(out.period_ns)
             set_stamp(msg.header.stamp, stamp_ns)

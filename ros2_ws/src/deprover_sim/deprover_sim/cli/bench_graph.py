@@ -76,29 +76,27 @@ def ring_roundtrips_per_s(seconds: float = 3.0, executor: str = 'events') -> flo
 
 
 def _relay_main(index: int, domain_id: int) -> None:
-    """One ring member in its own process (python -m deprover_sim.cli.bench_graph INDEX DOMAIN)."""
+    """One ring member in its own process (python -m deprover_sim.cli.bench_graph INDEX DOMAIN).
+    SIGINT (the bench's stop) ends the spinning between messages, not inside a publish."""
     from std_msgs.msg import Header
-    from rclpy._rclpy_pybind11 import RCLError
-    from deprover_control.nodes.common import COMMAND_QOS, make_executor, spin_forever
+    from rclpy.task import Future
+    from deprover_control.nodes.common import COMMAND_QOS, SPIN_TIMEOUT_S, make_executor
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     rclpy.init(args=[], domain_id=domain_id)
-    from rclpy.executors import ExternalShutdownException
+    stop = Future()
+    signal.signal(signal.SIGINT, lambda signum, frame: stop.done() or stop.set_result(signum))
     node = Node(f'ring_{index}')
     pub = node.create_publisher(Header, f'/ring/n{(index + 1) % 4}', COMMAND_QOS)
-
-    def relay(msg) -> None:
-        try:
-            pub.publish(msg)
-        except RCLError:
-            if rclpy.ok():
-                raise                    # (not while Ctrl-C is shutting the context down)
-    node.create_subscription(Header, f'/ring/n{index}', relay, COMMAND_QOS)
+    node.create_subscription(Header, f'/ring/n{index}', pub.publish, COMMAND_QOS)
     ex = make_executor()
     ex.add_node(node)
     try:
-        spin_forever(ex)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        while not stop.done():
+            ex.spin_until_future_complete(stop, timeout_sec=SPIN_TIMEOUT_S)
+    finally:
+        ex.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+        rclpy.try_shutdown()
 
 
 def ring_roundtrips_per_s_multiprocess(seconds: float = 3.0) -> float:

@@ -1,5 +1,6 @@
 """Where a composed tick's wall time goes: the graph in this process (recorder on, one executor,
-as `deprover_sim composed`), a Hop goal at 50 Hz, every subscription and timer callback timed.
+the tick topics in process, as `deprover_sim composed`), a Hop goal at 50 Hz, every subscription
+and timer callback timed (each without the callbacks it sets off in process).
 
 `scripts/deprover bench --only tick --json`: ticks/s in process, wall time per tick, the part
 inside callbacks (the rest: the executor's takes, conversions and dispatch) and each callback's
@@ -16,19 +17,26 @@ from collections import Counter
 DEFAULT_SIM_S = 40.0        # push, lift-off and most of the flight of the default hop (2,000 ticks)
 
 
-def _timed(totals: Counter, key: str, fn):
+def _timed(totals: Counter, key: str, fn, stack: list[float]):
+    """fn, its wall time added to totals[key], less that of the timed callbacks run inside it
+    (composed, a publish delivers in process: the readers' callbacks run within the publisher's)."""
     clock = time.perf_counter
 
     def call(*args, **kwargs):
         t0 = clock()
+        stack.append(0.0)
         try:
             return fn(*args, **kwargs)
         finally:
-            totals[key] += clock() - t0
+            inner, dt = stack.pop(), clock() - t0
+            totals[key] += dt - inner
+            if stack:
+                stack[-1] += dt
     return call
 
 
-def tick_profile(sim_s: float = DEFAULT_SIM_S) -> dict:
+def tick_profile(sim_s: float = DEFAULT_SIM_S, intra: bool = True) -> dict:
+    """The composed graph's tick, timed; `intra`: tick topics in process, as the composed container."""
     import rclpy
     from rclpy.action import ActionClient
     from rclpy.context import Context
@@ -39,6 +47,7 @@ def tick_profile(sim_s: float = DEFAULT_SIM_S) -> dict:
 
     from deprover_control.enums import HopMode, HopStart
     from deprover_control.nodes.common import SPIN_TIMEOUT_S, STATE_QOS
+    from deprover_control.nodes.intra import IntraProcess
     from deprover_msgs.action import Hop
     from deprover_sim.system.domain import DomainLease
     from deprover_sim.system.graph import make_node
@@ -46,23 +55,24 @@ def tick_profile(sim_s: float = DEFAULT_SIM_S) -> dict:
     lease, context, tmp = DomainLease(), Context(), tempfile.mkdtemp(prefix='deprover-bench-tick-')
     rclpy.init(args=[], context=context, domain_id=lease.domain_id)
     executor = EventsExecutor(context=context)
-    nodes = []
+    nodes, bus = [], IntraProcess() if intra else None
     try:
         nodes = [make_node(context, 'bag_recorder', bag_path=f'{tmp}/bag', use_sim_time=True),
-                 make_node(context, 'attitude_estimator', use_sim_time=True),
-                 make_node(context, 'thermal_controller', use_sim_time=True, multirate=False),
-                 make_node(context, 'motor_driver', use_sim_time=True),
-                 make_node(context, 'plant', clock_mode='lockstep', extra_subscribers=1, max_sim_time_s=sim_s,
+                 make_node(context, 'attitude_estimator', intra=bus, use_sim_time=True),
+                 make_node(context, 'thermal_controller', intra=bus, use_sim_time=True, multirate=False),
+                 make_node(context, 'motor_driver', intra=bus, use_sim_time=True),
+                 make_node(context, 'plant', intra=bus, clock_mode='lockstep', extra_subscribers=1, max_sim_time_s=sim_s,
                            start_delay_s=0.5, use_sim_time=False, wait_for_peers=True, wait_for_start=True)]
         plant = nodes[-1]
         mission = Node('bench_tick_mission', context=context)
         nodes.append(mission)
         totals: Counter = Counter()
+        stack: list[float] = []
         for node in nodes[:-1]:
-            for sub in node.subscriptions:
-                sub.callback = _timed(totals, f'{node.get_name()} {sub.topic_name}', sub.callback)
+            for sub in [*node.subscriptions, *getattr(node, 'intra_subscriptions', ())]:
+                sub.callback = _timed(totals, f'{node.get_name()} {sub.topic_name}', sub.callback, stack)
             for timer in node.timers:
-                timer.callback = _timed(totals, f'{node.get_name()} timers', timer.callback)
+                timer.callback = _timed(totals, f'{node.get_name()} timers', timer.callback, stack)
         for node in nodes:
             executor.add_node(node)
         hop = ActionClient(mission, Hop, '/hop')

@@ -79,11 +79,13 @@ class LiveLink:
             self.executor.spin_once(timeout_sec=max(0.0, min(0.02, end - time.monotonic())))
 
     # ------------------------------------------------------------ liveness
-    def missing(self, names) -> list[str]:
+    def missing(self, names, composed: bool = False) -> list[str]:
+        """What the graph still lacks before the mission may start (empty: all there). Composed,
+        the onboard readers of /imu hear it in process (`nodes.intra`): only the recorder's is on DDS."""
         out = [n for n in names if n not in self.beats]
         if not self.hop.server_is_ready():
             out.append('thermal_controller (/hop action server)')
-        imu_subs = icd.subscriber_count('/imu') + RECORDER
+        imu_subs = (0 if composed else icd.subscriber_count('/imu')) + RECORDER
         from deprover_sim.nodes.plant import system_subscriber_count
         if self.node.count_publishers('/motor/pwm') < 1 or system_subscriber_count(self.node, '/imu') < imu_subs:
             out.append('topic matching (/motor/pwm, /imu)')

@@ -617,7 +617,7 @@ class Mission:
         while True:
             link.spin(0.05)
             self._check_nodes(link, startup=True)
-            missing = link.missing(self.cfg.node_names)
+            missing = link.missing(self.cfg.node_names, composed=self.cfg.composed)
             if not missing:
                 self.say(f'[mission] all {len(self.cfg.node_names)} nodes alive: heartbeats, action server, '
                          f'matched topics')

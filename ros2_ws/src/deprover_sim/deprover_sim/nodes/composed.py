@@ -2,16 +2,20 @@
 idea): the bag recorder (its `bag_path` is required; `--no-recorder` leaves it out), then
 attitude_estimator, thermal_controller, motor_driver and plant. Same topics, same parameters
 (one node-scoped params file), same recorded streams as one process per node
-(tests/test_lockstep.py); no inter-process hops.
+(tests/test_lockstep.py); no inter-process hops, and the tick topics handed from node to node
+in process (`deprover_control.nodes.intra`; still published on DDS for the recorder and any
+other reader).
 
     ros2 run deprover_sim composed --ros-args --params-file all_nodes.yaml
 """
 from __future__ import annotations
 
 import sys
+from functools import partial
 
 from deprover_control.nodes.attitude_estimator import AttitudeEstimatorNode
 from deprover_control.nodes.common import asks_for_help, run_nodes
+from deprover_control.nodes.intra import IntraProcess
 from deprover_control.nodes.motor_driver import MotorDriverNode
 from deprover_control.nodes.thermal_controller import ThermalControllerNode
 from deprover_sim.nodes.bag_recorder import BagRecorderNode
@@ -30,7 +34,8 @@ def main(args=None) -> int:
     argv = sys.argv if args is None else args
     with_recorder = '--no-recorder' not in argv
     argv = [a for a in argv if a != '--no-recorder']
-    factories = ([BagRecorderNode] if with_recorder else []) + ONBOARD + [PlantNode]
+    intra = IntraProcess()
+    factories = ([BagRecorderNode] if with_recorder else []) + [partial(cls, intra=intra) for cls in ONBOARD + [PlantNode]]
     return run_nodes(factories, argv)
 
 

@@ -31,6 +31,7 @@ from deprover_control.events import CoreEvent, lockstep_timeout
 from deprover_control.motor_control import MotorModel
 from deprover_control.nodes.common import (COMMAND_QOS, STATE_QOS, Health, ParameterError, declare, publisher_qos,
                                            reject_unknown_parameters, run_node, sensor_qos, set_stamp, to_ns, to_stamp)
+from deprover_control.nodes.intra import DeproverNode
 from deprover_control.params import spec
 from deprover_control.rover import RoverDescription
 from deprover_control.ticks import sample_due
@@ -46,7 +47,9 @@ WALL_POLL_S = 0.005                # wall-clock period of the lockstep timeout /
 def system_subscriber_count(node: Node, topic: str) -> int:
     """Subscriptions on `topic` of the system (viewers, icd.VIEWER_NODES, not counted)."""
     from deprover_sim.icd import VIEWER_NODES
-    return sum(1 for info in node.get_subscriptions_info_by_topic(topic) if info.node_name not in VIEWER_NODES)
+    composed = node.intra.count(topic) if isinstance(node, DeproverNode) and node.intra is not None else 0
+    return composed + sum(1 for info in node.get_subscriptions_info_by_topic(topic)
+                          if info.node_name not in VIEWER_NODES)
 
 
 @dataclass(frozen=True)
@@ -79,11 +82,22 @@ class PlantNodeSettings:
                                             'torque reaches it (-1: never)', lo=-1)
 
 
+def _new_imu() -> Imu:
+    # orientation: the gyro's integrated angle about +Y (its delta-angles; covariance unknown: zeros)
+    imu = Imu()
+    imu.header.frame_id = 'body_b'
+    return imu
+
+
+def _new_joint() -> JointState:
+    return JointState(name=['hinge'], position=[0.0], velocity=[0.0], effort=[0.0])
+
+
 def _fill_body(msg: BodyState2D, b) -> None:
     msg.x_m, msg.z_m, msg.pitch_rad, msg.vx_mps, msg.vz_mps, msg.omega_radps = b
 
 
-class PlantNode(Node):
+class PlantNode(DeproverNode):
     # the config classes whose parameters it declares (also listed by --help)
     PARAMETERS = (PlantParams, RoverDescription, MotorModel, PlantNodeSettings)
 
@@ -123,11 +137,10 @@ class PlantNode(Node):
         self.joint_pub = self.create_publisher(JointState, '/joint_states', publisher_qos(sq))
         self.temp_pub = self.create_publisher(Temperature, '/temperature', publisher_qos(sq))
         self.contact_pub = self.create_publisher(ContactSwitches, '/contact_switches', publisher_qos(sq))
-        # the per-tick messages, built once and refilled each tick (publish serialises at once)
-        self._imu = Imu()
-        self._imu.header.frame_id = 'body_b'
-        # orientation: the gyro's integrated angle about +Y (its delta-angles; covariance unknown: zeros)
-        self._joint = JointState(name=['hinge'], position=[0.0], velocity=[0.0], effort=[0.0])
+        # the per-tick messages, built once and refilled each tick (publish serialises at once;
+        # composed, a new one each tick: `outgoing`)
+        self._imu = _new_imu()
+        self._joint = _new_joint()
         self._contact = ContactSwitches()
         self._truth = RoverState()
         self._truth.header.frame_id = 'world'
@@ -233,7 +246,7 @@ class PlantNode(Node):
         gyro, (ax, az) = c.imu()
         if self.tick == self.nan_imu_tick:
             gyro = math.nan
-        imu = self._imu
+        imu = self.outgoing(self._imu, _new_imu)
         imu.header.stamp = stamp
         imu.angular_velocity.y = gyro
         half = 0.5 * c.imu_angle_rad
@@ -241,11 +254,11 @@ class PlantNode(Node):
         imu.linear_acceleration.x, imu.linear_acceleration.z = ax, az
         self._publish(self.imu_pub, imu)
         theta, rate, torque = c.encoder(self.dt_ns / NS_PER_S)
-        js = self._joint
+        js = self.outgoing(self._joint, _new_joint)
         js.header.stamp = stamp
         js.position[0], js.velocity[0], js.effort[0] = theta, rate, torque
         self._publish(self.joint_pub, js)
-        cs = self._contact
+        cs = self.outgoing(self._contact, ContactSwitches)
         cs.header.stamp = stamp
         cs.closed = c.contact_switches()
         self._publish(self.contact_pub, cs)

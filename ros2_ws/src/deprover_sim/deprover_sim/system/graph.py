@@ -111,12 +111,15 @@ def node_class(name: str):
     return BagRecorderNode
 
 
-def make_node(context, name: str, shared: dict[str, dict] | None = None, **overrides):
-    """One node in `context` with its YAML parameters, the shared descriptions and overrides."""
+def make_node(context, name: str, shared: dict[str, dict] | None = None, intra=None, **overrides):
+    """One node in `context` with its YAML parameters, the shared descriptions and overrides;
+    `intra` (an `IntraProcess`): composed, its tick topics delivered in process."""
     from rclpy.parameter import Parameter
     params = yaml_params(name)
     params.update(with_shared(name, overrides, shared))
-    return node_class(name)(context=context, parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
+    extra = {} if intra is None or name == 'bag_recorder' else {'intra': intra}
+    return node_class(name)(context=context, parameter_overrides=[Parameter(k, value=v) for k, v in params.items()],
+                            **extra)
 
 
 def start_process(name: str, domain_id: int, overrides: dict | None = None, log=None,

@@ -1,0 +1,151 @@
+"""In-process delivery of the tick topics between nodes composed in one process (the idea of
+rclcpp's intra-process communication, which rclpy lacks).
+
+In the composed container every node of the lockstep data path lives in one process. A message
+the plant, estimator or controller publishes on a tick topic (`INTRA_TOPICS`) still goes out on
+DDS, unchanged, to every DDS reader (the bag recorder, a live view, any external tool), and is
+handed, as the same Python object, to the subscriptions the composed nodes made on that topic,
+which are not DDS readers: no take, no CDR decoding, no message built per reader.
+
+Delivery is in publication order (one FIFO queue). A message published while deliveries are
+running waits its turn, so no callback ever runs inside another one of the same node through a
+cycle; the one cycle of the graph, /motor/pwm, is not an intra topic, so each control tick
+still ends in one DDS message to the plant, and the executor runs timers, services and the
+Hop action between ticks as before. What a node receives it may keep: publishers of intra
+topics hand over a new message each time (`DeproverNode.outgoing`), never one they refill.
+A composed node's intra subscriptions hear only the composed publishers: a process outside
+that publishes on a tick topic reaches the recorder, not the composed nodes.
+"""
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Callable
+from typing import Any
+
+from rclpy.node import Node
+
+# the topics published and read inside one control tick (docs/ICD.md "Composed mode"); not
+# /motor/pwm, the tick's end (a DDS message each tick), nor /events, /diagnostics or states
+INTRA_TOPICS = frozenset({'/clock', '/imu', '/joint_states', '/contact_switches', '/sun_sensor', '/temperature',
+                          '/attitude', '/deployment_cmd'})
+
+
+class IntraSubscription:
+    """A composed node's subscription to an intra topic (the attributes rclpy's has and the nodes use)."""
+
+    def __init__(self, node: Node, topic: str, msg_type: type, callback: Callable[[Any], None]) -> None:
+        self.node, self.topic_name, self.msg_type, self.callback = node, topic, msg_type, callback
+
+    def __repr__(self) -> str:
+        return f'IntraSubscription({self.node.get_name()} {self.topic_name})'
+
+
+class IntraPublisher:
+    """A DDS publisher whose messages the composed subscriptions also receive in process."""
+
+    def __init__(self, bus: 'IntraProcess', dds_publisher) -> None:
+        self._bus, self._dds = bus, dds_publisher
+        self.topic_name = dds_publisher.topic_name
+        self._readers = bus.readers(self.topic_name)      # the list itself: later subscriptions join it
+
+    def publish(self, msg) -> None:
+        self._dds.publish(msg)
+        if self._readers:
+            self._bus.deliver(self._readers, msg)
+
+    def get_subscription_count(self) -> int:
+        """DDS readers plus the composed subscriptions."""
+        return self._dds.get_subscription_count() + len(self._readers)
+
+    def __getattr__(self, name: str):
+        return getattr(self._dds, name)
+
+
+class IntraProcess:
+    """The in-process delivery shared by the nodes of one composed process."""
+
+    def __init__(self, topics: frozenset[str] = INTRA_TOPICS) -> None:
+        self.topics = frozenset(topics)
+        self._readers: dict[str, list[IntraSubscription]] = {t: [] for t in self.topics}
+        self._queue: deque[tuple[list[IntraSubscription], Any]] = deque()
+        self._delivering = False
+        self.delivered = 0                     # callbacks run (for benchmarks and tests)
+
+    def readers(self, topic: str) -> list[IntraSubscription]:
+        return self._readers[topic]
+
+    def count(self, topic: str) -> int:
+        """The composed subscriptions on `topic` (0 for a topic that is not intra)."""
+        return len(self._readers.get(topic, ()))
+
+    def subscribe(self, node: Node, msg_type: type, topic: str, callback: Callable[[Any], None]) -> IntraSubscription:
+        sub = IntraSubscription(node, topic, msg_type, callback)
+        self._readers[topic].append(sub)
+        return sub
+
+    def unsubscribe(self, sub: IntraSubscription) -> bool:
+        readers = self._readers.get(sub.topic_name, [])
+        if sub in readers:
+            readers.remove(sub)
+            return True
+        return False
+
+    def deliver(self, readers: list[IntraSubscription], msg) -> None:
+        """Hand `msg` to `readers` after what is queued; run the queue unless it is running."""
+        self._queue.append((tuple(readers), msg))
+        if self._delivering:
+            return
+        self._delivering = True
+        try:
+            while self._queue:
+                subs, m = self._queue.popleft()
+                for sub in subs:
+                    sub.callback(m)
+                    self.delivered += 1
+        except BaseException:
+            self._queue.clear()                # a callback raised: nothing stale is delivered later
+            raise
+        finally:
+            self._delivering = False
+
+
+class DeproverNode(Node):
+    """A deprover node; given an `intra` delivery (composed mode), its publishers and
+    subscriptions on intra topics use it."""
+
+    def __init__(self, node_name: str, *, intra: IntraProcess | None = None, **kwargs) -> None:
+        self.intra = intra                     # before Node's: its TimeSource subscribes to /clock
+        self.intra_subscriptions: list[IntraSubscription] = []
+        super().__init__(node_name, **kwargs)
+
+    def _is_intra(self, topic: str) -> bool:
+        return self.intra is not None and topic in self.intra.topics
+
+    def create_publisher(self, msg_type, topic, qos_profile, **kwargs):
+        pub = super().create_publisher(msg_type, topic, qos_profile, **kwargs)
+        return IntraPublisher(self.intra, pub) if self._is_intra(topic) else pub
+
+    def create_subscription(self, msg_type, topic, callback, qos_profile, **kwargs):
+        if self._is_intra(topic) and not kwargs.get('raw', False):
+            sub = self.intra.subscribe(self, msg_type, topic, callback)
+            self.intra_subscriptions.append(sub)
+            return sub
+        return super().create_subscription(msg_type, topic, callback, qos_profile, **kwargs)
+
+    def destroy_subscription(self, subscription) -> bool:
+        if isinstance(subscription, IntraSubscription):
+            if subscription in self.intra_subscriptions:
+                self.intra_subscriptions.remove(subscription)
+            return self.intra.unsubscribe(subscription)
+        return super().destroy_subscription(subscription)
+
+    def destroy_node(self) -> None:
+        for sub in list(self.intra_subscriptions):
+            self.destroy_subscription(sub)
+        super().destroy_node()
+
+    def outgoing(self, reused, factory: Callable[[], Any]):
+        """The message to fill for the next publish on an intra topic: `reused` (refilled each
+        time: DDS serialises at once) when not composed, a new one from `factory` when composed
+        (the receivers get the object itself and may keep it)."""
+        return reused if self.intra is None else factory()
