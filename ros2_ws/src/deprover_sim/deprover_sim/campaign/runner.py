@@ -174,7 +174,7 @@ def run(cfg: CampaignConfig, out: Path, scheduler: str | None = None, workers: i
     rows: list[dict] = []
     pending: list[dict] = []
     part = _next_part(out / 'parts')
-    last_flush = time.monotonic()
+    last_flush = time.monotonic() - FLUSH_S     # the first sample to finish reaches the disk at once
     progress = Progress(cfg.samples, len(done), say)
 
     def flush() -> None:
