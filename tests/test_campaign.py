@@ -188,8 +188,11 @@ def _interrupted_cli(tmp_path: Path, act):
     config = tmp_path / 'campaign.yaml'
     config.write_text(yaml.safe_dump(doc))
     out = tmp_path / 'out'
+    # started with SIGINT ignored, as a shell starts a background job (`... &`): the CLI still
+    # takes Ctrl-C (Python alone would not)
     proc = subprocess.Popen([CLI, 'campaign', '--config', str(config), '--out', str(out), '--workers', '2'],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
     deadline = time.monotonic() + 120
     while not list((out / 'parts').glob('part-*.parquet')) and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.05)
@@ -201,8 +204,9 @@ def _interrupted_cli(tmp_path: Path, act):
     return out, proc, _table(ref_out), config
 
 
-def test_ctrl_c_keeps_what_finished_and_the_rerun_ends_with_the_same_table(tmp_path):
-    out, proc, reference, config = _interrupted_cli(tmp_path, lambda p: p.send_signal(signal.SIGINT))
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
+def test_ctrl_c_keeps_what_finished_and_the_rerun_ends_with_the_same_table(tmp_path, sig):
+    out, proc, reference, config = _interrupted_cli(tmp_path, lambda p: p.send_signal(sig))
     assert proc.returncode == 130
     kept = len(runner.finished(parse_campaign(yaml.safe_load(config.read_text())), out))
     assert 0 < kept < 40

@@ -58,9 +58,21 @@ def test_a_raising_callback_leaves_nothing_queued_for_later():
     assert log == [('estimator', 'imu 1'), ('controller', 'next')]
 
 
-def test_the_tick_end_and_the_non_tick_topics_stay_on_dds():
-    assert '/motor/pwm' not in INTRA_TOPICS          # each tick ends in one DDS message to the plant
-    assert not INTRA_TOPICS & {'/events', '/diagnostics', '/controller/state', '/truth/rover_state', '/mission/start'}
+def test_the_intra_topics_are_the_icd_topics_with_onboard_readers_but_the_ticks_end():
+    from deprover_sim import icd
+    onboard_read = {t.name for t in icd.TOPICS if t.subscribers}
+    # /motor/pwm: each tick ends in one DDS message to the plant; /mission/start: the orchestrator's
+    assert INTRA_TOPICS == onboard_read - {'/motor/pwm', '/mission/start'}
+
+
+def test_a_remapped_or_relative_name_is_resolved_before_it_is_matched(ros):
+    bus = IntraProcess()
+    node = ros.add_node(DeproverNode('estimator', intra=bus, context=ros.context))
+    assert isinstance(node.create_subscription(JointState, 'joint_states', print, SENSOR_QOS), IntraSubscription)
+    assert bus.count('/joint_states') == 1
+    spaced = ros.add_node(DeproverNode('spaced', namespace='/rover2', intra=bus, context=ros.context))
+    assert not isinstance(spaced.create_subscription(JointState, 'joint_states', print, SENSOR_QOS), IntraSubscription)
+    assert bus.count('/joint_states') == 1            # /rover2/joint_states is no intra topic
 
 
 @pytest.fixture

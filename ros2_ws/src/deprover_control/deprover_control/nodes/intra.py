@@ -7,12 +7,17 @@ DDS, unchanged, to every DDS reader (the bag recorder, a live view, any external
 handed, as the same Python object, to the subscriptions the composed nodes made on that topic,
 which are not DDS readers: no take, no CDR decoding, no message built per reader.
 
-Delivery is in publication order (one FIFO queue). A message published while deliveries are
-running waits its turn, so no callback ever runs inside another one of the same node through a
-cycle; the one cycle of the graph, /motor/pwm, is not an intra topic, so each control tick
-still ends in one DDS message to the plant, and the executor runs timers, services and the
-Hop action between ticks as before. What a node receives it may keep: publishers of intra
-topics hand over a new message each time (`DeproverNode.outgoing`), never one they refill.
+Delivery is in publication order (one FIFO queue). The first publish delivers at once, its
+readers' callbacks running inside the publisher's; a message published during a delivery waits
+its turn, so no delivery runs inside another and no node is re-entered through a cycle. The one
+cycle of the graph, /motor/pwm, is not an intra topic: each control tick still ends in one DDS
+message to the plant, and the executor runs timers, services and the Hop action between ticks,
+never inside one. What a node receives it may keep, and must not change (the readers of a
+message share it, and a tick's messages share their stamp): publishers of intra topics hand
+over a new message each time (`DeproverNode.outgoing`), never one they refill. In-process
+readers get every message: the QoS asked for (depth, best effort, transient local) and callback
+groups do not apply in process; nothing publishes on an intra topic before every composed node
+exists, so no late reader misses a latched sample.
 A composed node's intra subscriptions hear only the composed publishers: a process outside
 that publishes on a tick topic reaches the recorder, not the composed nodes.
 """
@@ -24,8 +29,9 @@ from typing import Any
 
 from rclpy.node import Node
 
-# the topics published and read inside one control tick (docs/ICD.md "Composed mode"); not
-# /motor/pwm, the tick's end (a DDS message each tick), nor /events, /diagnostics or states
+# the topics published and read inside one control tick (docs/ICD.md "Composed mode"): those
+# with onboard readers (deprover_sim.icd; tests/test_intra_process.py holds the two together)
+# but /motor/pwm, the tick's end (a DDS message each tick), and /mission/start
 INTRA_TOPICS = frozenset({'/clock', '/imu', '/joint_states', '/contact_switches', '/sun_sensor', '/temperature',
                           '/attitude', '/deployment_cmd'})
 
@@ -67,7 +73,7 @@ class IntraProcess:
     def __init__(self, topics: frozenset[str] = INTRA_TOPICS) -> None:
         self.topics = frozenset(topics)
         self._readers: dict[str, list[IntraSubscription]] = {t: [] for t in self.topics}
-        self._queue: deque[tuple[list[IntraSubscription], Any]] = deque()
+        self._queue: deque[tuple[tuple[IntraSubscription, ...], Any]] = deque()
         self._delivering = False
         self.delivered = 0                     # callbacks run (for benchmarks and tests)
 
@@ -118,16 +124,22 @@ class DeproverNode(Node):
         self.intra_subscriptions: list[IntraSubscription] = []
         super().__init__(node_name, **kwargs)
 
-    def _is_intra(self, topic: str) -> bool:
-        return self.intra is not None and topic in self.intra.topics
+    def _intra_name(self, topic: str) -> str | None:
+        """The resolved name of `topic` (namespace, remapping) if it is delivered in process."""
+        if self.intra is None:
+            return None
+        name = self.resolve_topic_name(topic)
+        return name if name in self.intra.topics else None
 
     def create_publisher(self, msg_type, topic, qos_profile, **kwargs):
         pub = super().create_publisher(msg_type, topic, qos_profile, **kwargs)
-        return IntraPublisher(self.intra, pub) if self._is_intra(topic) else pub
+        return IntraPublisher(self.intra, pub) if self._intra_name(topic) else pub
 
     def create_subscription(self, msg_type, topic, callback, qos_profile, **kwargs):
-        if self._is_intra(topic) and not kwargs.get('raw', False):
-            sub = self.intra.subscribe(self, msg_type, topic, callback)
+        """On an intra topic, an in-process reader; a raw one (the bag recorder's) stays on DDS."""
+        name = self._intra_name(topic)
+        if name is not None and not kwargs.get('raw', False):
+            sub = self.intra.subscribe(self, msg_type, name, callback)
             self.intra_subscriptions.append(sub)
             return sub
         return super().create_subscription(msg_type, topic, callback, qos_profile, **kwargs)

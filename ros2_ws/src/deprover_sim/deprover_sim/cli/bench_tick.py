@@ -35,20 +35,43 @@ def _timed(totals: Counter, key: str, fn, stack: list[float]):
     return call
 
 
+def spin_until(executor, done, timeout_s: float) -> None:
+    """Spin until done(); TimeoutError naming the wait after timeout_s of wall time."""
+    deadline = time.monotonic() + timeout_s
+    while not done():
+        if time.monotonic() > deadline:
+            raise TimeoutError(f'not done after {timeout_s} s: {done}')
+        executor.spin_once(timeout_sec=0.01)
+
+
+def start_hop(executor, mission, plant) -> None:
+    """A default Hop goal (1e-3 N m when settled) from the node `mission`, accepted before the
+    first tick, then /mission/start; returns once the plant (waiting for it) has started."""
+    from rclpy.action import ActionClient
+    from std_msgs.msg import Empty
+
+    from deprover_control.enums import HopMode, HopStart
+    from deprover_control.nodes.common import STATE_QOS
+    from deprover_msgs.action import Hop
+    hop = ActionClient(mission, Hop, '/hop')
+    start = mission.create_publisher(Empty, '/mission/start', STATE_QOS)
+    spin_until(executor, hop.server_is_ready, 20.0)
+    goal = hop.send_goal_async(Hop.Goal(mode=int(HopMode.TORQUE), torque_nm=1e-3, start=int(HopStart.WHEN_SETTLED)))
+    spin_until(executor, goal.done, 20.0)
+    start.publish(Empty())
+    spin_until(executor, lambda: plant.started, 20.0)
+
+
 def tick_profile(sim_s: float = DEFAULT_SIM_S, intra: bool = True) -> dict:
     """The composed graph's tick, timed; `intra`: tick topics in process, as the composed container."""
     import rclpy
-    from rclpy.action import ActionClient
     from rclpy.context import Context
     from rclpy.experimental import EventsExecutor
     from rclpy.node import Node
     from rclpy.task import Future
-    from std_msgs.msg import Empty
 
-    from deprover_control.enums import HopMode, HopStart
-    from deprover_control.nodes.common import SPIN_TIMEOUT_S, STATE_QOS
+    from deprover_control.nodes.common import SPIN_TIMEOUT_S
     from deprover_control.nodes.intra import IntraProcess
-    from deprover_msgs.action import Hop
     from deprover_sim.system.domain import DomainLease
     from deprover_sim.system.graph import make_node
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
@@ -75,18 +98,7 @@ def tick_profile(sim_s: float = DEFAULT_SIM_S, intra: bool = True) -> dict:
                 timer.callback = _timed(totals, f'{node.get_name()} timers', timer.callback, stack)
         for node in nodes:
             executor.add_node(node)
-        hop = ActionClient(mission, Hop, '/hop')
-        start = mission.create_publisher(Empty, '/mission/start', STATE_QOS)
-
-        def spin_until(done, timeout_s: float) -> None:
-            deadline = time.monotonic() + timeout_s
-            while not done() and time.monotonic() < deadline:
-                executor.spin_once(timeout_sec=0.01)
-        spin_until(hop.server_is_ready, 20.0)
-        goal = hop.send_goal_async(Hop.Goal(mode=int(HopMode.TORQUE), torque_nm=1e-3, start=int(HopStart.WHEN_SETTLED)))
-        spin_until(goal.done, 20.0)
-        start.publish(Empty())
-        spin_until(lambda: plant.started, 20.0)
+        start_hop(executor, mission, plant)
         totals.clear()
         t0, tick0, never = time.monotonic(), plant.tick, Future()
         while not plant.finished and time.monotonic() - t0 < 600.0:

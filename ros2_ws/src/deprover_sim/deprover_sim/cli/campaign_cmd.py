@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 import time
 from pathlib import Path
@@ -51,6 +52,10 @@ def _campaign(args: argparse.Namespace) -> int:
     def say(text: str) -> None:
         print(text, file=sys.stderr, flush=True)
 
+    # Ctrl-C and SIGTERM stop the campaign keeping what finished, also when started in the
+    # background by a shell (`... &`: SIGINT inherited ignored, and Python would not handle it)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
     t0 = time.monotonic()
     try:
         rows, figures = runner.run(cfg, out, args.scheduler, args.workers, say)

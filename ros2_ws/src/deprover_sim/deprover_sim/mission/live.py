@@ -11,6 +11,7 @@ from rclpy.action import ActionClient
 from rclpy.context import Context
 from rclpy.node import Node
 
+from deprover_control.nodes.intra import INTRA_TOPICS
 from deprover_sim import icd
 from deprover_control.enums import ControllerStateId, EventCode, Opcode
 from deprover_control.nodes.common import COMMAND_QOS, EVENT_QOS, HOP_RESULT_QOS, STATE_QOS, to_ns
@@ -85,7 +86,8 @@ class LiveLink:
         out = [n for n in names if n not in self.beats]
         if not self.hop.server_is_ready():
             out.append('thermal_controller (/hop action server)')
-        imu_subs = (0 if composed else icd.subscriber_count('/imu')) + RECORDER
+        in_process = composed and '/imu' in INTRA_TOPICS
+        imu_subs = (0 if in_process else icd.subscriber_count('/imu')) + RECORDER
         from deprover_sim.nodes.plant import system_subscriber_count
         if self.node.count_publishers('/motor/pwm') < 1 or system_subscriber_count(self.node, '/imu') < imu_subs:
             out.append('topic matching (/motor/pwm, /imu)')

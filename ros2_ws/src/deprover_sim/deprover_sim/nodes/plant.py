@@ -45,9 +45,11 @@ WALL_POLL_S = 0.005                # wall-clock period of the lockstep timeout /
 
 
 def system_subscriber_count(node: Node, topic: str) -> int:
-    """Subscriptions on `topic` of the system (viewers, icd.VIEWER_NODES, not counted)."""
+    """Subscriptions on `topic` of the system: the DDS readers (viewers, icd.VIEWER_NODES, not
+    counted) and, composed, the in-process readers of the node's `intra` delivery."""
     from deprover_sim.icd import VIEWER_NODES
-    composed = node.intra.count(topic) if isinstance(node, DeproverNode) and node.intra is not None else 0
+    intra = getattr(node, 'intra', None)
+    composed = intra.count(topic) if intra is not None else 0
     return composed + sum(1 for info in node.get_subscriptions_info_by_topic(topic)
                           if info.node_name not in VIEWER_NODES)
 

@@ -137,9 +137,11 @@ def start_process(name: str, domain_id: int, overrides: dict | None = None, log=
 def _interrupt_when_parent_dies() -> None:
     """In the child, before exec: SIGINT when the process that started it dies, however it dies
     (Linux PR_SET_PDEATHSIG), so no node outlives its orchestrator and the recorder closes its
-    bag on the way out."""
+    bag on the way out. SIGINT is made the default first: an orchestrator started in the
+    background by a shell (`... &`) has it ignored, and a node would inherit that."""
     import ctypes
     import signal
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
     pr_set_pdeathsig = 1
     ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, int(signal.SIGINT), 0, 0, 0)
 
