@@ -206,10 +206,15 @@ def _check_bridge_port(where: str, port: int) -> None:
         raise UsageError(f'{where}: {err}') from None
 
 
+SCHEDULE_KEYS = frozenset({'at_s', 'when', 'torque_nm'})
+
+
 def _check_schedule_item(k: int, item, path) -> None:
     where = f'mission file {path}: schedule[{k}]'
-    if not isinstance(item, dict) or not set(item) <= {'at_s', 'when', 'torque_nm'} or \
-            (('at_s' in item) == ('when' in item)):
+    unknown = sorted(set(item) - SCHEDULE_KEYS) if isinstance(item, dict) else []
+    if unknown:
+        raise UsageError(f'{where}.{unknown[0]} is not a key of a schedule entry (allowed: {", ".join(sorted(SCHEDULE_KEYS))})')
+    if not isinstance(item, dict) or (('at_s' in item) == ('when' in item)):
         raise UsageError(f'{where} = {item!r} must be a mapping with at_s: <sim time s> or when: settled, '
                          f'and optionally torque_nm')
     if 'when' in item and item['when'] != 'settled':
@@ -596,7 +601,8 @@ class Mission:
                 if startup:
                     raise Stop(1, f'node {name} exited during startup (code {p.returncode}); '
                                   f'see {self.out}/logs/{name}.log')
-                raise Stop(1, f'node {name} died (exit code {p.returncode}); commanded SAFE')
+                safe = '' if name == 'composed' else '; commanded SAFE'   # (the controller died with it)
+                raise Stop(1, f'node {name} died (exit code {p.returncode}){safe}')
         if startup:
             return
         stale = link.stale_heartbeats(self.cfg.heartbeat_timeout_s, self.cfg.node_names)
@@ -800,6 +806,11 @@ def run(config: Path | None, out: Path | None, hops: int | None, duration: float
         if not 0 <= seed < 2 ** 31:
             raise UsageError(f'--seed = {seed} is outside the allowed range [0, 2^31)')
         cfg.seed = seed
+    for k, item in enumerate(cfg.schedule):
+        if 'at_s' in item and item['at_s'] >= cfg.duration_s:
+            src = '--duration' if duration is not None else f'mission file {config}: duration_s'
+            raise UsageError(f'schedule[{k}].at_s = {item["at_s"]!r} s is not before the mission\'s end ({src} = '
+                             f'{cfg.duration_s:g} s): the goal would never start')
     if math.isfinite(cfg.target_x_m):
         cfg.target_distance_m = 0.0          # a traverse runs to its sim-time limit and judges the end
         if duration is None:
