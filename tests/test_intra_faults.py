@@ -23,7 +23,7 @@ def _run(bag: Path, intra: bool) -> None:
     from rclpy.experimental import EventsExecutor
     from rclpy.node import Node
 
-    from deprover_control.nodes.intra import IntraProcess
+    from deprover_sim.nodes.composed import composed_bus
     from deprover_sim.cli.bench_tick import spin_until, start_hop
     from deprover_sim.system.domain import DomainLease
     from deprover_sim.system.graph import make_node
@@ -31,10 +31,10 @@ def _run(bag: Path, intra: bool) -> None:
     lease, context = DomainLease(), Context()
     rclpy.init(args=[], context=context, domain_id=lease.domain_id)
     executor = EventsExecutor(context=context)
-    bus = IntraProcess() if intra else None
+    bus = composed_bus() if intra else None
     nodes = []
     try:
-        nodes = [make_node(context, 'bag_recorder', bag_path=str(bag), use_sim_time=True),
+        nodes = [make_node(context, 'bag_recorder', intra=bus, bag_path=str(bag), use_sim_time=True),
                  make_node(context, 'attitude_estimator', intra=bus, use_sim_time=True, lockstep_timeout_s=0.3),
                  make_node(context, 'thermal_controller', intra=bus, use_sim_time=True, multirate=False,
                            lockstep_timeout_s=0.6, inject_drop_command_tick=DROPPED_COMMAND),

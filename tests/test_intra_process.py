@@ -1,13 +1,14 @@
 """In-process delivery of the tick topics (composed mode, deprover_control.nodes.intra): the order
-of delivery, no nested callbacks, what DDS readers still get, /clock for sim-time nodes, the
-start gate's counts and fresh outgoing messages."""
+of delivery, no nested callbacks, what DDS readers still get (and no DDS write without one), a
+raw reader's bytes, /clock for sim-time nodes, the start gate's counts and fresh outgoing messages."""
 from __future__ import annotations
 
 import pytest
-from rclpy.serialization import serialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
+from deprover_control.nodes.cdr import encoder
 from deprover_control.nodes.common import COMMAND_QOS, SENSOR_QOS
 from deprover_control.nodes.intra import INTRA_TOPICS, DeproverNode, IntraProcess, IntraSubscription
 from deprover_msgs.msg import AttitudeEstimate
@@ -63,6 +64,10 @@ def test_the_intra_topics_are_the_icd_topics_with_onboard_readers_but_the_ticks_
     onboard_read = {t.name for t in icd.TOPICS if t.subscribers}
     # /motor/pwm: each tick ends in one DDS message to the plant; /mission/start: the orchestrator's
     assert INTRA_TOPICS == onboard_read - {'/motor/pwm', '/mission/start'}
+    # composed, the truth too: no onboard reader, the recorder's in process
+    from deprover_sim.nodes.composed import COMPOSED_TOPICS
+    assert COMPOSED_TOPICS == INTRA_TOPICS | {'/truth/rover_state'}
+    assert '/truth/rover_state' in {t.name for t in icd.published_by(icd.PLANT)}
 
 
 def test_a_remapped_or_relative_name_is_resolved_before_it_is_matched(ros):
@@ -103,6 +108,45 @@ def test_composed_readers_get_the_object_and_dds_readers_the_same_bytes(ros):
     assert sub_node.destroy_subscription(sub) and bus.count('/joint_states') == 0
     pub.publish(msg)
     assert len(got) == 1
+
+
+def test_a_raw_composed_reader_gets_the_cdr_bytes_and_dds_is_written_only_to_a_reader(ros):
+    """The composed recorder's raw subscription hears the tick topic in process, as the bytes DDS
+    would deliver (padding zeroed); with no DDS reader matched nothing is written to DDS, and
+    once an outside reader matches it gets every later message."""
+    bus = IntraProcess()
+    plant = ros.add_node(DeproverNode('plant', intra=bus, context=ros.context))
+    recorder = ros.add_node(DeproverNode('recorder', intra=bus, context=ros.context))
+    recorded, outside = [], []
+    sub = recorder.create_subscription(JointState, '/joint_states', recorded.append, SENSOR_QOS, raw=True)
+    assert isinstance(sub, IntraSubscription) and sub.raw
+    pub = plant.create_publisher(JointState, '/joint_states', SENSOR_QOS)
+    msg = JointState(name=['hinge'], position=[0.25], velocity=[0.5], effort=[1e-3])
+    msg.header.stamp.sec, msg.header.frame_id = 7, 'ab'
+    pub.publish(msg)
+    assert recorded == [encoder(JointState)(msg)] and pub.dds_writes == 0
+    assert deserialize_message(recorded[0], JointState) == msg
+    viewer = ros.node('viewer')
+    viewer.create_subscription(JointState, '/joint_states', outside.append, SENSOR_QOS, raw=True)
+    ros.wait_for_matching(pub._dds, 1)
+    pub.publish(msg)
+    ros.spin_until(lambda: outside, what='the outside DDS reader')
+    assert pub.dds_writes == 1 and len(recorded) == 2
+    assert deserialize_message(outside[0], JointState) == msg
+
+
+def test_a_latched_tick_topic_is_always_written_to_dds(ros):
+    """Transient local: a DDS reader that comes later gets the last samples, so they are written."""
+    from deprover_control.nodes.common import STATE_QOS, publisher_qos
+    bus = IntraProcess()
+    estimator = ros.add_node(DeproverNode('estimator', intra=bus, context=ros.context))
+    pub = estimator.create_publisher(AttitudeEstimate, '/attitude', publisher_qos(STATE_QOS))
+    pub.publish(AttitudeEstimate(attitude_rad=1.25))
+    assert pub.dds_writes == 1
+    late = []
+    ros.node('late').create_subscription(AttitudeEstimate, '/attitude', late.append, STATE_QOS)
+    ros.spin_until(lambda: late, what='the late reader of the latched sample')
+    assert late[0].attitude_rad == 1.25
 
 
 def test_a_plain_node_and_a_non_tick_topic_use_dds(ros):

@@ -1,11 +1,15 @@
 """In-process delivery of the tick topics between nodes composed in one process (the idea of
 rclcpp's intra-process communication, which rclpy lacks).
 
-In the composed container every node of the lockstep data path lives in one process. A message
-the plant, estimator or controller publishes on a tick topic (`INTRA_TOPICS`) still goes out on
-DDS, unchanged, to every DDS reader (the bag recorder, a live view, any external tool), and is
-handed, as the same Python object, to the subscriptions the composed nodes made on that topic,
-which are not DDS readers: no take, no CDR decoding, no message built per reader.
+In the composed container every node of the lockstep data path lives in one process, the bag
+recorder with them. A message the plant, estimator or controller publishes on a tick topic
+(`INTRA_TOPICS`) is handed, as the same Python object, to the subscriptions the composed nodes
+made on that topic, which are not DDS readers: no DDS write, no take, no CDR decoding, no
+message built per reader. A raw subscription (the recorder's) gets the message's CDR bytes, encoded
+once in process (`nodes.cdr`: the bytes the middleware would have sent, padding zeroed). The
+message still goes out on DDS, unchanged, whenever a DDS reader is matched (a live view, any
+external tool) and always on a transient-local topic (a late reader gets the last sample);
+with no DDS reader there is nobody to write to, and the write is skipped.
 
 Delivery is in publication order (one FIFO queue). The first publish delivers at once, its
 readers' callbacks running inside the publisher's; a message published during a delivery waits
@@ -19,7 +23,7 @@ readers get every message: the QoS asked for (depth, best effort, transient loca
 groups do not apply in process; nothing publishes on an intra topic before every composed node
 exists, so no late reader misses a latched sample.
 A composed node's intra subscriptions hear only the composed publishers: a process outside
-that publishes on a tick topic reaches the recorder, not the composed nodes.
+that publishes on a tick topic reaches neither the composed nodes nor the composed recorder.
 """
 from __future__ import annotations
 
@@ -28,19 +32,26 @@ from collections.abc import Callable
 from typing import Any
 
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy
+
+from deprover_control.nodes.cdr import encoder
 
 # the topics published and read inside one control tick (docs/ICD.md "Composed mode"): those
 # with onboard readers (deprover_sim.icd; tests/test_intra_process.py holds the two together)
-# but /motor/pwm, the tick's end (a DDS message each tick), and /mission/start
+# but /motor/pwm, the tick's end (a DDS message each tick), and /mission/start. (The composed
+# container adds the plant's truth, which only the recorder reads: deprover_sim.nodes.composed.)
 INTRA_TOPICS = frozenset({'/clock', '/imu', '/joint_states', '/contact_switches', '/sun_sensor', '/temperature',
                           '/attitude', '/deployment_cmd'})
 
 
 class IntraSubscription:
-    """A composed node's subscription to an intra topic (the attributes rclpy's has and the nodes use)."""
+    """A composed node's subscription to an intra topic (the attributes rclpy's has and the nodes
+    use); `raw`: it gets the CDR bytes of each message."""
 
-    def __init__(self, node: Node, topic: str, msg_type: type, callback: Callable[[Any], None]) -> None:
+    def __init__(self, node: Node, topic: str, msg_type: type, callback: Callable[[Any], None],
+                 raw: bool = False) -> None:
         self.node, self.topic_name, self.msg_type, self.callback = node, topic, msg_type, callback
+        self.raw = raw
 
     def __repr__(self) -> str:
         return f'IntraSubscription({self.node.get_name()} {self.topic_name})'
@@ -53,9 +64,14 @@ class IntraPublisher:
         self._bus, self._dds = bus, dds_publisher
         self.topic_name = dds_publisher.topic_name
         self._readers = bus.readers(self.topic_name)      # the list itself: later subscriptions join it
+        # a latched topic is always written (a DDS reader that comes later gets its last sample)
+        self._latched = dds_publisher.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+        self.dds_writes = 0                               # messages written to DDS (tests, benchmarks)
 
     def publish(self, msg) -> None:
-        self._dds.publish(msg)
+        if self._latched or self._dds.get_subscription_count():
+            self._dds.publish(msg)
+            self.dds_writes += 1
         if self._readers:
             self._bus.deliver(self._readers, msg)
 
@@ -84,8 +100,9 @@ class IntraProcess:
         """The composed subscriptions on `topic` (0 for a topic that is not intra)."""
         return len(self._readers.get(topic, ()))
 
-    def subscribe(self, node: Node, msg_type: type, topic: str, callback: Callable[[Any], None]) -> IntraSubscription:
-        sub = IntraSubscription(node, topic, msg_type, callback)
+    def subscribe(self, node: Node, msg_type: type, topic: str, callback: Callable[[Any], None],
+                  raw: bool = False) -> IntraSubscription:
+        sub = IntraSubscription(node, topic, msg_type, callback, raw)
         self._readers[topic].append(sub)
         return sub
 
@@ -105,8 +122,14 @@ class IntraProcess:
         try:
             while self._queue:
                 subs, m = self._queue.popleft()
+                data = None
                 for sub in subs:
-                    sub.callback(m)
+                    if sub.raw:
+                        if data is None:
+                            data = encoder(type(m))(m)
+                        sub.callback(data)
+                    else:
+                        sub.callback(m)
                     self.delivered += 1
         except BaseException:
             self._queue.clear()                # a callback raised: nothing stale is delivered later
@@ -136,10 +159,10 @@ class DeproverNode(Node):
         return IntraPublisher(self.intra, pub) if self._intra_name(topic) else pub
 
     def create_subscription(self, msg_type, topic, callback, qos_profile, **kwargs):
-        """On an intra topic, an in-process reader; a raw one (the bag recorder's) stays on DDS."""
+        """On an intra topic, an in-process reader (raw: of the CDR bytes, as the bag recorder's)."""
         name = self._intra_name(topic)
-        if name is not None and not kwargs.get('raw', False):
-            sub = self.intra.subscribe(self, msg_type, name, callback)
+        if name is not None:
+            sub = self.intra.subscribe(self, msg_type, name, callback, bool(kwargs.get('raw', False)))
             self.intra_subscriptions.append(sub)
             return sub
         return super().create_subscription(msg_type, topic, callback, qos_profile, **kwargs)

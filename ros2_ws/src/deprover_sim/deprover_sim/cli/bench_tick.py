@@ -71,16 +71,16 @@ def tick_profile(sim_s: float = DEFAULT_SIM_S, intra: bool = True) -> dict:
     from rclpy.task import Future
 
     from deprover_control.nodes.common import SPIN_TIMEOUT_S
-    from deprover_control.nodes.intra import IntraProcess
+    from deprover_sim.nodes.composed import composed_bus
     from deprover_sim.system.domain import DomainLease
     from deprover_sim.system.graph import make_node
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     lease, context, tmp = DomainLease(), Context(), tempfile.mkdtemp(prefix='deprover-bench-tick-')
     rclpy.init(args=[], context=context, domain_id=lease.domain_id)
     executor = EventsExecutor(context=context)
-    nodes, bus = [], IntraProcess() if intra else None
+    nodes, bus = [], composed_bus() if intra else None
     try:
-        nodes = [make_node(context, 'bag_recorder', bag_path=f'{tmp}/bag', use_sim_time=True),
+        nodes = [make_node(context, 'bag_recorder', intra=bus, bag_path=f'{tmp}/bag', use_sim_time=True),
                  make_node(context, 'attitude_estimator', intra=bus, use_sim_time=True),
                  make_node(context, 'thermal_controller', intra=bus, use_sim_time=True, multirate=False),
                  make_node(context, 'motor_driver', intra=bus, use_sim_time=True),

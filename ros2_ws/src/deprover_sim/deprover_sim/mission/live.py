@@ -82,12 +82,12 @@ class LiveLink:
     # ------------------------------------------------------------ liveness
     def missing(self, names, composed: bool = False) -> list[str]:
         """What the graph still lacks before the mission may start (empty: all there). Composed,
-        the onboard readers of /imu hear it in process (`nodes.intra`): only the recorder's is on DDS."""
+        every reader of /imu, the recorder's too, hears it in process (`nodes.intra`): none is on DDS."""
         out = [n for n in names if n not in self.beats]
         if not self.hop.server_is_ready():
             out.append('thermal_controller (/hop action server)')
         in_process = composed and '/imu' in INTRA_TOPICS
-        imu_subs = (0 if in_process else icd.subscriber_count('/imu')) + RECORDER
+        imu_subs = 0 if in_process else icd.subscriber_count('/imu') + RECORDER
         from deprover_sim.nodes.plant import system_subscriber_count
         if self.node.count_publishers('/motor/pwm') < 1 or system_subscriber_count(self.node, '/imu') < imu_subs:
             out.append('topic matching (/motor/pwm, /imu)')

@@ -3,6 +3,8 @@
 Subscribes raw (serialized CDR, no deserialisation cost) to the topics of
 `deprover_sim.recording.bag.TOPICS` (the ICD topics; the Hop action's hidden ones with
 `include_hidden_topics`) and logs each message at its own stamp (`BagWriter.record`).
+Composed (an `intra` delivery), the tick topics reach it in process as CDR bytes encoded there
+(`deprover_control.nodes.intra`), the others on DDS.
 On SIGINT/SIGTERM, or when the node is destroyed, the bag is closed valid with everything
 received so far (metadata.yaml written). Killed outright (SIGKILL), it leaves complete chunks up
 to the last second (of sim time: `BagWriter`; of wall time: a steady-clock timer flushes the
@@ -21,10 +23,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from deprover_control.nodes.common import EVENT_QOS, Health, ParameterError, declare, reject_unknown_parameters, run_node
+from deprover_control.nodes.intra import DeproverNode
 from deprover_control.params import spec
 from deprover_control.rover import RoverDescription
 from deprover_sim.recording.bag import HIDDEN_TOPICS, SCENE_TOPICS, TOPICS, BagError, BagWriter, cdr_stamp_ns
@@ -57,7 +59,7 @@ def _msg_class(ros_type: str):
     return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
 
 
-class BagRecorderNode(Node):
+class BagRecorderNode(DeproverNode):
     # the config classes whose parameters it declares (also listed by --help)
     PARAMETERS = (RecorderSettings, RoverDescription)
 

@@ -3,8 +3,8 @@ idea): the bag recorder (its `bag_path` is required; `--no-recorder` leaves it o
 attitude_estimator, thermal_controller, motor_driver and plant. Same topics, same parameters
 (one node-scoped params file), same recorded streams as one process per node
 (tests/test_lockstep.py); no inter-process hops, and the tick topics handed from node to node
-in process (`deprover_control.nodes.intra`; still published on DDS for the recorder and any
-other reader).
+in process (`deprover_control.nodes.intra`), the recorder's as CDR bytes encoded in process;
+on DDS too whenever another reader, a live view or a tool, is there).
 
     ros2 run deprover_sim composed --ros-args --params-file all_nodes.yaml
 """
@@ -15,11 +15,20 @@ from functools import partial
 
 from deprover_control.nodes.attitude_estimator import AttitudeEstimatorNode
 from deprover_control.nodes.common import asks_for_help, run_nodes
-from deprover_control.nodes.intra import IntraProcess
+from deprover_control.nodes.intra import INTRA_TOPICS, IntraProcess
 from deprover_control.nodes.motor_driver import MotorDriverNode
 from deprover_control.nodes.thermal_controller import ThermalControllerNode
-from deprover_sim.nodes.bag_recorder import BagRecorderNode
+from deprover_sim.nodes.bag_recorder import TRUTH_TOPIC, BagRecorderNode
 from deprover_sim.nodes.plant import PlantNode
+
+# delivered in process: the tick topics, and the truth (its one reader the recorder)
+COMPOSED_TOPICS = INTRA_TOPICS | {TRUTH_TOPIC}
+
+
+def composed_bus() -> IntraProcess:
+    """The in-process delivery of one composed container."""
+    return IntraProcess(COMPOSED_TOPICS)
+
 
 # the recorder first (its subscriptions match before the plant ticks), the plant last
 ONBOARD = [AttitudeEstimatorNode, ThermalControllerNode, MotorDriverNode]
@@ -34,8 +43,8 @@ def main(args=None) -> int:
     argv = sys.argv if args is None else args
     with_recorder = '--no-recorder' not in argv
     argv = [a for a in argv if a != '--no-recorder']
-    intra = IntraProcess()
-    factories = ([BagRecorderNode] if with_recorder else []) + [partial(cls, intra=intra) for cls in ONBOARD + [PlantNode]]
+    intra = composed_bus()
+    factories = [partial(cls, intra=intra) for cls in ([BagRecorderNode] if with_recorder else []) + ONBOARD + [PlantNode]]
     return run_nodes(factories, argv)
 
 

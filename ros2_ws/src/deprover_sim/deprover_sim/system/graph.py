@@ -117,7 +117,7 @@ def make_node(context, name: str, shared: dict[str, dict] | None = None, intra=N
     from rclpy.parameter import Parameter
     params = yaml_params(name)
     params.update(with_shared(name, overrides, shared))
-    extra = {} if intra is None or name == 'bag_recorder' else {'intra': intra}
+    extra = {} if intra is None else {'intra': intra}
     return node_class(name)(context=context, parameter_overrides=[Parameter(k, value=v) for k, v in params.items()],
                             **extra)
 
