@@ -49,8 +49,8 @@ def _value(t, rng: random.Random, sizes: list[int]):
 
 
 def _class_of(t):
-    from deprover_control.nodes.cdr import _msg_class_of
-    return _msg_class_of(t)
+    from deprover_control.nodes.cdr import nested_class
+    return nested_class(t)
 
 
 def _message(cls, rng: random.Random, sizes: list[int]):
@@ -129,3 +129,31 @@ def test_a_kind_it_does_not_cover_is_refused_by_name():
             return {'text': 'wstring'}
     with pytest.raises(UnsupportedType, match='m.text: wide strings'):
         encoder(WideStrings)
+
+
+def _mutables(msg, path='m'):
+    """(path, object) of every mutable part of a message: nested messages, arrays, sequences."""
+    out = []
+    for name in type(msg).get_fields_and_field_types():
+        value = getattr(msg, name)
+        if hasattr(type(value), 'get_fields_and_field_types'):
+            out.append((f'{path}.{name}', value))
+            out.extend(_mutables(value, f'{path}.{name}'))
+        elif isinstance(value, (list, np.ndarray)) or type(value).__name__ == 'array':
+            out.append((f'{path}.{name}', value))
+            for k, item in enumerate(value):
+                if hasattr(type(item), 'get_fields_and_field_types'):
+                    out.append((f'{path}.{name}[{k}]', item))
+                    out.extend(_mutables(item, f'{path}.{name}[{k}]'))
+    return out
+
+
+@pytest.mark.parametrize('ros_type', RECORDED)
+def test_a_message_copy_is_equal_and_shares_nothing_mutable(ros_type):
+    """The composed publishers' outgoing copies (deprover_control.nodes.message_copy)."""
+    from deprover_control.nodes.message_copy import message_copy
+    for msg in _samples(_msg_class(ros_type), ros_type + ' copy')[:8]:
+        copy = message_copy(msg)
+        assert copy == msg and type(copy) is type(msg)
+        shared = {id(obj) for _, obj in _mutables(msg)} & {id(obj) for _, obj in _mutables(copy)}
+        assert not shared, [p for p, obj in _mutables(copy) if id(obj) in shared]

@@ -185,7 +185,9 @@ def test_outgoing_messages_are_new_when_composed_and_refilled_otherwise(ros):
     bus = IntraProcess()
     composed = ros.add_node(DeproverNode('composed', intra=bus, context=ros.context))
     alone = ros.add_node(DeproverNode('alone', context=ros.context))
-    kept = AttitudeEstimate()
-    assert alone.outgoing(kept, AttitudeEstimate) is kept
-    fresh = composed.outgoing(kept, AttitudeEstimate)
-    assert fresh is not kept and fresh == AttitudeEstimate()
+    kept = AttitudeEstimate(attitude_rad=0.5)
+    assert alone.outgoing(kept) is kept
+    fresh = composed.outgoing(kept)
+    assert fresh is not kept and fresh == kept and fresh.header is not kept.header
+    fresh.covariance[0] = 2.0
+    assert kept.covariance[0] == 0.0

@@ -290,4 +290,4 @@ def test_without_the_sun_a_resting_rover_is_still_whatever_the_attitude_prior():
     core = _still_after(Rig(), (G, 0.0), sun=False)
     from deprover_control.estimator import STILL_RESET_S
     assert core.still_s > STILL_RESET_S and not core.aligned
-    assert np.all(core.v_b == 0.0), 'still: the velocity is zeroed, no misrotated gravity integrated'
+    assert core.v_b == [0.0, 0.0], 'still: the velocity is zeroed, no misrotated gravity integrated'

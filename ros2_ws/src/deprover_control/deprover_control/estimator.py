@@ -46,7 +46,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-import numpy as np
 
 from deprover_control.enums import EventCode, Phase, Severity
 from deprover_control.events import CoreEvent
@@ -128,15 +127,16 @@ class AttitudeEstimatorCore:
 
     def __init__(self, cfg: EstimatorConfig) -> None:
         self.cfg = cfg
-        self.x = np.array([cfg.rover.initial_attitude_rad, 0.0])
-        self.p = np.diag([cfg.initial_attitude_std_rad ** 2, INITIAL_BIAS_STD_RADPS ** 2])
+        # the filter in floats (two states: numpy's per-call cost would be most of a tick)
+        self.x = [float(cfg.rover.initial_attitude_rad), 0.0]            # [theta_R rad, b_g rad/s]
+        self.p = [cfg.initial_attitude_std_rad ** 2, 0.0, 0.0, INITIAL_BIAS_STD_RADPS ** 2]   # P00, P01, P10, P11
         self.last_ns: int | None = None
         self.rate = 0.0
         self.phase = Phase.ON_GROUND
         self.open_count = 0
         self.closed_count = 0
         self.rejected = 0
-        self.v_b = np.zeros(2)
+        self.v_b = [0.0, 0.0]                  # B's velocity integrated on the ground [m/s]
         self.still_s = 0.0
         self.liftoff_ns: int | None = None
         self.liftoff_v = (math.nan, math.nan)
@@ -222,27 +222,31 @@ class AttitudeEstimatorCore:
 
     # ------------------------------------------------------------------ filter
     def _predict(self, dt: float, rate: float) -> None:
-        f = np.array([[1.0, -dt], [0.0, 1.0]])
-        q = np.diag([(self.cfg.gyro_noise_std * dt) ** 2 + 1e-14, self.cfg.gyro_bias_walk ** 2 * dt])
+        # P = F P F^T + Q with F = [[1, -dt], [0, 1]], Q = diag(q0, q1)
+        q0 = (self.cfg.gyro_noise_std * dt) ** 2 + 1e-14
+        q1 = self.cfg.gyro_bias_walk ** 2 * dt
+        p00, p01, p10, p11 = self.p
+        a01 = p01 - dt * p11
         self.x[0] = (self.x[0] + rate * dt) % TWO_PI
-        self.p = f @ self.p @ f.T + q
+        self.p = [(p00 - dt * p10) - dt * a01 + q0, a01, p10 - dt * p11, p11 + q1]
 
     def _update_sun(self, beta_rad: float, t_s: float) -> None:
         z = (self.cfg.rover.sun_angle_world_at(t_s) - beta_rad) % TWO_PI
         innov = wrap_pi(z - self.x[0])
-        s = self.p[0, 0] + self.cfg.sun_noise_std_rad ** 2
+        p00, p01, p10, p11 = self.p
+        s = p00 + self.cfg.sun_noise_std_rad ** 2
         if not self.aligned and innov * innov > 9.0 * s:
             # the first sun sample contradicts the prior: take the attitude from it (initial
             # alignment) rather than let one huge innovation pull the gyro bias
             self.x[0] = z
-            self.p[0, 0], self.p[0, 1], self.p[1, 0] = self.cfg.sun_noise_std_rad ** 2, 0.0, 0.0
+            self.p = [self.cfg.sun_noise_std_rad ** 2, 0.0, 0.0, p11]
             self.aligned = True
             return
         self.aligned = True
-        k = self.p[:, 0] / s
-        self.x = self.x + k * innov
-        self.x[0] %= TWO_PI
-        self.p = self.p - np.outer(k, self.p[0, :])
+        # K = P[:, 0] / s; x += K innov; P -= K P[0, :]
+        k0, k1 = p00 / s, p10 / s
+        self.x = [(self.x[0] + k0 * innov) % TWO_PI, self.x[1] + k1 * innov]
+        self.p = [p00 - k0 * p00, p01 - k0 * p01, p10 - k1 * p00, p11 - k1 * p01]
 
     # ------------------------------------------------------------------ phase and velocity
     def _phase(self, stamp_ns: int, contacts: list[bool] | None, dt: float) -> tuple[bool, bool]:
@@ -271,7 +275,7 @@ class AttitudeEstimatorCore:
                 # ballistic up to the start of this sample, which holds the impact
                 t_f = max(0.0, (stamp_ns - self.liftoff_ns) / NS_PER_S - dt)
                 dvx, dvz = self._share          # the spin's share before the impact (last sample)
-                self.v_b = np.array([self.liftoff_v[0] - dvx, self.liftoff_v[1] - self.cfg.gravity_mps2 * t_f - dvz])
+                self.v_b = [self.liftoff_v[0] - dvx, self.liftoff_v[1] - self.cfg.gravity_mps2 * t_f - dvz]
                 self.vx_com = self.liftoff_v[0]
             return False, True
         return False, False
@@ -283,7 +287,7 @@ class AttitudeEstimatorCore:
         # a delta-velocity IMU: the sample's specific force is given in B's frame at its stamp
         # (the attitude just propagated with the sample's delta-angle)
         fx, fz = rotate(self.x[0], accel_b)
-        self.v_b += np.array([fx, fz - self.cfg.gravity_mps2]) * dt
+        self.v_b = [self.v_b[0] + fx * dt, self.v_b[1] + (fz - self.cfg.gravity_mps2) * dt]
         hinge_rate = abs(hinge[1]) if hinge is not None else 0.0
         # the specific force is the ground's reaction alone: its size g (needs no attitude) and,
         # once the sun has aligned the attitude, its direction up (a sliding rover's friction
@@ -292,12 +296,12 @@ class AttitudeEstimatorCore:
         g = self.cfg.gravity_mps2
         frac = self.cfg.still_accel_fraction
         unloaded = abs(math.hypot(*accel_b) - g) < frac * g and (
-            not self.aligned or math.hypot(fx, fz - g) < g * (frac + 3.0 * math.sqrt(self.p[0, 0])))
+            not self.aligned or math.hypot(fx, fz - g) < g * (frac + 3.0 * math.sqrt(self.p[0])))
         if (abs(gyro - self.x[1]) < self.cfg.still_rate_radps and hinge_rate < self.cfg.still_rate_radps
                 and unloaded):
             self.still_s += dt
             if self.still_s > STILL_RESET_S:
-                self.v_b[:] = 0.0
+                self.v_b = [0.0, 0.0]
                 self.still_accel[0] += accel_b[0]
                 self.still_accel[1] += accel_b[1]
                 self.still_accel[2] += 1
@@ -329,7 +333,7 @@ class AttitudeEstimatorCore:
     def _com_velocity(self, hinge: tuple[float, float] | None) -> tuple[float, float]:
         """System centre-of-mass velocity from B's velocity and the hinge kinematics [m/s]."""
         dvx, dvz = self._spin_share(hinge)
-        return float(self.v_b[0] + dvx), float(self.v_b[1] + dvz)
+        return self.v_b[0] + dvx, self.v_b[1] + dvz
 
     def _dead_reckon(self, dt: float, hinge: tuple[float, float] | None) -> None:
         """Advance the centre of mass's x over this sample (ballistic in flight, integrated on the ground)."""
@@ -345,8 +349,8 @@ class AttitudeEstimatorCore:
         self.vx_com = vx
 
     def _estimate(self, stamp_ns: int, liftoff: bool, touchdown: bool) -> Estimate:
-        p = self.p
-        cov = (float(p[0, 0]), float(-p[0, 1]), float(-p[0, 1]), float(p[1, 1] + self.cfg.gyro_noise_std ** 2))
+        p00, p01, _, p11 = self.p
+        cov = (p00, -p01, -p01, p11 + self.cfg.gyro_noise_std ** 2)
         if self.phase == Phase.IN_FLIGHT and self.liftoff_ns is not None:
             since = (stamp_ns - self.liftoff_ns) / NS_PER_S
             closed = self.hinge is not None and abs(self.hinge[0]) < CLOSED_HINGE_RAD

@@ -106,7 +106,7 @@ class AttitudeEstimatorNode(DeproverNode):
         est = self.core.step(tick.stamp_ns, gyro, accel, contacts, hinge, sun, gyro_angle_rad=angle)
         for ev in est.events:
             self.health.event(ev)
-        out = self.outgoing(self._out, AttitudeEstimate)   # refilled each tick, or new when composed
+        out = self.outgoing(self._out)   # refilled each tick, or new when composed
         out.attitude_rad, out.rate_radps, out.covariance = est.attitude_rad, est.rate_radps, list(est.covariance)
         out.phase, out.time_since_liftoff_s = int(est.phase), est.time_since_liftoff_s
         out.liftoff_vx_mps, out.liftoff_vz_mps = est.liftoff_vx_mps, est.liftoff_vz_mps

@@ -100,7 +100,7 @@ def _fields(msg_class) -> list[tuple[str, object]]:
     return list(zip(msg_class.get_fields_and_field_types().keys(), msg_class.SLOT_TYPES))
 
 
-def _msg_class_of(t) -> type:
+def nested_class(t) -> type:
     """The rclpy class of a nested type (an action's parts: Hop_Feedback is Hop.Feedback)."""
     import importlib
     module = importlib.import_module('.'.join(t.namespaces))
@@ -141,7 +141,7 @@ def _emit_field(g: _Gen, t, expr: str, depth: int) -> None:
     elif isinstance(t, d.AbstractString):
         _emit_string(g, expr, f'_s{depth}')
     elif isinstance(t, d.NamespacedType):
-        _emit_message(g, _msg_class_of(t), expr, depth)
+        _emit_message(g, nested_class(t), expr, depth)
     elif isinstance(t, d.Array):
         _emit_array(g, t, expr, depth)
     elif isinstance(t, d.AbstractSequence):

@@ -35,6 +35,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy
 
 from deprover_control.nodes.cdr import encoder
+from deprover_control.nodes.message_copy import message_copy
 
 # the topics published and read inside one control tick (docs/ICD.md "Composed mode"): those
 # with onboard readers (deprover_sim.icd; tests/test_intra_process.py holds the two together)
@@ -179,8 +180,8 @@ class DeproverNode(Node):
             self.destroy_subscription(sub)
         super().destroy_node()
 
-    def outgoing(self, reused, factory: Callable[[], Any]):
+    def outgoing(self, reused):
         """The message to fill for the next publish on an intra topic: `reused` (refilled each
-        time: DDS serialises at once) when not composed, a new one from `factory` when composed
-        (the receivers get the object itself and may keep it)."""
-        return reused if self.intra is None else factory()
+        time: DDS serialises at once) when not composed; composed, a new copy of it (the
+        receivers get the object itself and may keep it; `reused` stays as it was made)."""
+        return reused if self.intra is None else message_copy(reused)

@@ -173,7 +173,7 @@ class ThermalControllerNode(DeproverNode):
             if key != self.last_cmd:
                 self.sequence += 1
                 self.last_cmd = key
-            msg = self.outgoing(self._cmd, DeploymentCommand)   # refilled, or new when composed
+            msg = self.outgoing(self._cmd)   # refilled, or new when composed
             msg.mode, msg.target, msg.max_torque_nm = int(c.mode), c.target, c.max_torque_nm
             msg.max_rate_radps, msg.sequence, msg.control_period_ns = c.max_rate_radps, self.sequence, int(out.period_ns)
             set_stamp(msg.header.stamp, stamp_ns)

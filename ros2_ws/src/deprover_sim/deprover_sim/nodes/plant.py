@@ -140,7 +140,7 @@ class PlantNode(DeproverNode):
         self.temp_pub = self.create_publisher(Temperature, '/temperature', publisher_qos(sq))
         self.contact_pub = self.create_publisher(ContactSwitches, '/contact_switches', publisher_qos(sq))
         # the per-tick messages, built once and refilled each tick (publish serialises at once;
-        # composed, a new one each tick: `outgoing`)
+        # composed, a new copy each tick: `outgoing`)
         self._imu = _new_imu()
         self._joint = _new_joint()
         self._contact = ContactSwitches()
@@ -248,7 +248,7 @@ class PlantNode(DeproverNode):
         gyro, (ax, az) = c.imu()
         if self.tick == self.nan_imu_tick:
             gyro = math.nan
-        imu = self.outgoing(self._imu, _new_imu)
+        imu = self.outgoing(self._imu)
         imu.header.stamp = stamp
         imu.angular_velocity.y = gyro
         half = 0.5 * c.imu_angle_rad
@@ -256,11 +256,11 @@ class PlantNode(DeproverNode):
         imu.linear_acceleration.x, imu.linear_acceleration.z = ax, az
         self._publish(self.imu_pub, imu)
         theta, rate, torque = c.encoder(self.dt_ns / NS_PER_S)
-        js = self.outgoing(self._joint, _new_joint)
+        js = self.outgoing(self._joint)
         js.header.stamp = stamp
         js.position[0], js.velocity[0], js.effort[0] = theta, rate, torque
         self._publish(self.joint_pub, js)
-        cs = self.outgoing(self._contact, ContactSwitches)
+        cs = self.outgoing(self._contact)
         cs.header.stamp = stamp
         cs.closed = c.contact_switches()
         self._publish(self.contact_pub, cs)
@@ -291,8 +291,8 @@ class PlantNode(DeproverNode):
                 'steps_rest_ballistic_dae': '/'.join(str(v) for v in self.core.path_counts.values())}
 
     def truth_msg(self) -> RoverState:
-        """The truth sample (one message, refilled: publish serialises at once)."""
-        tr, msg = self.core.truth, self._truth
+        """The truth sample (one message refilled, or a new copy when composed: `outgoing`)."""
+        tr, msg = self.core.truth, self.outgoing(self._truth)
         _fill_body(msg.body_a, tr.body_a)
         _fill_body(msg.body_b, tr.body_b)
         msg.hinge_angle_rad, msg.hinge_rate_radps, msg.motor_torque_nm = tr.hinge_rad, tr.hinge_rate_radps, tr.torque_nm
