@@ -8,8 +8,9 @@ made on that topic, which are not DDS readers: no DDS write, no take, no CDR dec
 message built per reader. A raw subscription (the recorder's) gets the message's CDR bytes, encoded
 once in process (`nodes.cdr`: the bytes the middleware would have sent, padding zeroed). The
 message still goes out on DDS, unchanged, whenever a DDS reader is matched (a live view, any
-external tool) and always on a transient-local topic (a late reader gets the last sample);
-with no DDS reader there is nobody to write to, and the write is skipped.
+external tool); with no DDS reader there is nobody to write to, and the write is skipped. So a
+DDS reader that joins a latched tick topic (/attitude, the truth) late gets the samples of
+the ticks after it matched, not the writer's history (every sample is in the bag).
 
 Delivery is in publication order (one FIFO queue). The first publish delivers at once, its
 readers' callbacks running inside the publisher's; a message published during a delivery waits
@@ -32,7 +33,6 @@ from collections.abc import Callable
 from typing import Any
 
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy
 
 from deprover_control.nodes.cdr import encoder
 from deprover_control.nodes.message_copy import message_copy
@@ -65,12 +65,10 @@ class IntraPublisher:
         self._bus, self._dds = bus, dds_publisher
         self.topic_name = dds_publisher.topic_name
         self._readers = bus.readers(self.topic_name)      # the list itself: later subscriptions join it
-        # a latched topic is always written (a DDS reader that comes later gets its last sample)
-        self._latched = dds_publisher.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
         self.dds_writes = 0                               # messages written to DDS (tests, benchmarks)
 
     def publish(self, msg) -> None:
-        if self._latched or self._dds.get_subscription_count():
+        if self._dds.get_subscription_count():            # (no DDS reader: nobody to write to)
             self._dds.publish(msg)
             self.dds_writes += 1
         if self._readers:
