@@ -250,17 +250,16 @@ class BagWriter:
 
     def _write_pending(self) -> None:
         """The queued messages into the open chunk: the same records, index entries and
-        statistics as rosbags' `Writer.write` (tests/sim/test_bag_log_times.py), one struct.pack
-        a message; a chunk past rosbags' 1 MiB limit is closed as rosbags closes it. Called with
+        statistics as rosbags' `Writer.write` (tests/sim/test_bag_log_times.py), packed a batch
+        at a time; a chunk past rosbags' 1 MiB limit is closed as rosbags closes it. Called with
         signals deferred; should it raise, the messages not yet written stay queued."""
         if not self._pending:
             return
         storage, writer = self._storage(), self.writer
         written = 0
         try:
-            for cid, t_ns, data in self._pending:
-                self._write_one(cid, t_ns, data)
-                written += 1
+            while written < len(self._pending):
+                written += self._write_batch(written)
         finally:
             del self._pending[:written]          # (empty unless the loop raised)
             self._recount_pending()
@@ -276,23 +275,40 @@ class BagWriter:
         self._pending_span = [min((t for _, t, _ in self._pending), default=2**63 - 1),   # [ns]
                               max((t for _, t, _ in self._pending), default=0)]
 
-    def _write_one(self, cid: int, t_ns: int, data: bytes) -> None:
-        """One Message record into the open chunk, with rosbags' index entry and statistics."""
+    def _write_batch(self, start: int) -> int:
+        """Message records of the queue from `start` into the open chunk in one write, up to the
+        one that takes the chunk past rosbags' limit (the chunk is then closed), with rosbags'
+        index entries and statistics; how many were written."""
         storage = self._storage()
-        chunk = storage.chunk
-        storage.message_start_time = min(t_ns, storage.message_start_time)
-        storage.message_end_time = max(t_ns, storage.message_end_time)
-        storage.channel_stats[cid] += 1
-        chunk.message_start_time = min(t_ns, chunk.message_start_time)
-        chunk.message_end_time = max(t_ns, chunk.message_end_time)
-        bio = chunk.bio
-        chunk.msgs[cid].append((t_ns, bio.tell()))
-        bio.write(_MESSAGE_HEAD.pack(_MESSAGE_OPCODE, _MESSAGE_FIXED_BYTES + len(data), cid, 0, t_ns, t_ns))
-        bio.write(data)
-        self.writer.counts[cid] += 1
-        self.counts[self._topic_of[cid]].count += 1
-        if bio.tell() > _ROSBAGS_CHUNK_LIMIT:
+        chunk, pending, pack = storage.chunk, self._pending, _MESSAGE_HEAD.pack
+        pos = chunk.bio.tell()
+        parts, index = [], []
+        end = start
+        while end < len(pending):
+            cid, t_ns, data = pending[end]
+            end += 1
+            parts.append(pack(_MESSAGE_OPCODE, _MESSAGE_FIXED_BYTES + len(data), cid, 0, t_ns, t_ns))
+            parts.append(data)
+            index.append((cid, t_ns, pos))
+            pos += _MESSAGE_RECORD_BYTES + len(data)
+            if pos > _ROSBAGS_CHUNK_LIMIT:
+                break
+        chunk.bio.write(b''.join(parts))
+        times = [t for _, t, _ in index]
+        first, last = min(times), max(times)
+        storage.message_start_time = min(first, storage.message_start_time)
+        storage.message_end_time = max(last, storage.message_end_time)
+        chunk.message_start_time = min(first, chunk.message_start_time)
+        chunk.message_end_time = max(last, chunk.message_end_time)
+        msgs, stats, counts, topic_of = chunk.msgs, storage.channel_stats, self.writer.counts, self._topic_of
+        for cid, t_ns, offset in index:
+            msgs[cid].append((t_ns, offset))
+            stats[cid] += 1
+            counts[cid] += 1
+            self.counts[topic_of[cid]].count += 1
+        if pos > _ROSBAGS_CHUNK_LIMIT:
             storage.close_chunk()
+        return end - start
 
     def flush(self) -> None:
         """Write the queued messages, close the open chunk (if it holds a message) and push the
