@@ -1,5 +1,6 @@
 """The console summary says when hops landed but the controller had not ended them (settled)
-before the sim-time limit: the bag's "hops completed" and the orchestrator's verdict then differ."""
+before the sim-time limit: the bag's "hops completed" and the orchestrator's verdict then differ;
+and a goal accepted that never started still counts as commanded."""
 from __future__ import annotations
 
 from deprover_sim.mission.analysis import format_summary
@@ -24,3 +25,30 @@ def test_no_note_when_every_landed_hop_was_ended_or_the_count_is_unknown():
     for extra in ({'hop_goals_finished': 2}, {}, {'hop_goals_finished': None}, {'hop_goals_finished': 0, 'target_x_m': 1.0}):
         line = next(li for li in format_summary(_summary(**extra)).splitlines() if li.startswith('hops'))
         assert line == 'hops completed        2 of 2 commanded', extra
+
+
+def _bag_with_an_accepted_goal(path):
+    """A bag of three truth samples and the controller's HOP_GOAL_ACCEPTED: a goal queued that
+    the mission ended before it started."""
+    from deprover_control.enums import EventCode
+    from deprover_control.nodes.cdr import encoder
+    from deprover_msgs.msg import Event, RoverState
+    from deprover_sim.recording.bag import BagWriter
+    writer = BagWriter(path)
+    for k in range(3):
+        truth = RoverState(temperature_k=300.0)
+        truth.header.stamp.sec = k
+        writer.record('/truth/rover_state', encoder(RoverState)(truth))
+    event = Event(source='thermal_controller', code=int(EventCode.HOP_GOAL_ACCEPTED), message='hop goal accepted')
+    event.header.stamp.sec = 1
+    writer.record('/events', encoder(Event)(event))
+    writer.close()
+
+
+def test_a_goal_queued_but_never_started_is_still_commanded(tmp_path):
+    from deprover_sim.mission.analysis import analyze
+    _bag_with_an_accepted_goal(tmp_path / 'bag')
+    s = analyze(tmp_path / 'bag')
+    assert (s['hops_commanded'], s['hop_goals_accepted'], s['hops_completed'], s['hops']) == (1, 1, 0, [])
+    line = next(li for li in format_summary(s).splitlines() if li.startswith('hops'))
+    assert line == 'hops completed        0 of 1 commanded'

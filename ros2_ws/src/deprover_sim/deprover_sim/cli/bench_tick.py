@@ -72,6 +72,7 @@ def tick_profile(sim_s: float = DEFAULT_SIM_S, intra: bool = True) -> dict:
 
     from deprover_control.nodes.common import SPIN_TIMEOUT_S
     from deprover_sim.nodes.composed import composed_bus
+    from deprover_sim.icd import GRAPH_NODES
     from deprover_sim.system.domain import DomainLease
     from deprover_sim.system.graph import make_node
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
@@ -79,6 +80,8 @@ def tick_profile(sim_s: float = DEFAULT_SIM_S, intra: bool = True) -> dict:
     rclpy.init(args=[], context=context, domain_id=lease.domain_id)
     executor = EventsExecutor(context=context)
     nodes, bus = [], composed_bus() if intra else None
+    for name in ('bag_recorder', *GRAPH_NODES):         # a benchmark prints figures, not the nodes' news
+        rclpy.logging.set_logger_level(name, rclpy.logging.LoggingSeverity.WARN)
     try:
         nodes = [make_node(context, 'bag_recorder', intra=bus, bag_path=f'{tmp}/bag', use_sim_time=True),
                  make_node(context, 'attitude_estimator', intra=bus, use_sim_time=True),

@@ -311,9 +311,13 @@ def analyze(path: Path) -> dict:
     hops = _hops(rec, (thermal.heat_capacity_j_per_k, thermal.internal_heat_w))
     done = [h for h in hops if h.get('flight_time_s') is not None]
     severities = Counter(_severity_name(m.severity) for _, m in rec.events)
+    accepted = sum(1 for _, e in rec.events if e.code == EventCode.HOP_GOAL_ACCEPTED and e.source == 'thermal_controller')
     return {
         'sim_time_s': (t[-1] - t[0]) / NS_PER_S,
-        'hops_commanded': sum(1 for h in hops if not h.get('thermal')),   # the controller's own are not commanded
+        # the controller's own (thermal) hops are not commanded; a goal accepted but never started
+        # (the mission ended first) is; a traverse goal commands each of its hops
+        'hops_commanded': max(sum(1 for h in hops if not h.get('thermal')), accepted),
+        'hop_goals_accepted': accepted,
         'hops_completed': len(done),
         'distance_travelled_m': truth[-1].com_x_m - truth[0].com_x_m,
         'hops': hops,
@@ -327,6 +331,7 @@ def analyze(path: Path) -> dict:
         'temperature_max_c': celsius(max(temps)),
         'time_above_max_s': above,
         'time_below_min_s': below,
+        'temperature_limits_c': [celsius(temp_min_k), celsius(temp_max_k)],    # the controller's (its state)
         'thermal_model_max_diff_k': thermal_consistency_k(rec, thermal, world.day),
         'time_in_state_s': _state_times(rec, t[-1]),
         'events_by_severity': dict(sorted(severities.items())),
@@ -440,16 +445,17 @@ def format_summary(s: dict) -> str:
         closed = {True: 'closed', False: 'OPEN', None: '-'}[h.get('landed_closed')]
         lines.append(f"  hop {h['hop']}: {h['speed_mps'] * 1e3:.2f} mm/s at {h['hop_angle_deg']:.2f} deg, "
                      f"flight {ft}, distance {dist}, landed {closed}")
+    lo, hi = s.get('temperature_limits_c', (-30.0, 60.0))      # (summaries written before the key: Table 1's)
     lines += [f"temperature           {s['temperature_min_c']:.2f} .. {s['temperature_max_c']:.2f} degC "
-              f"(above 60: {s['time_above_max_s']:.0f} s, below -30: {s['time_below_min_s']:.0f} s)",
+              f"(above {hi:g}: {s['time_above_max_s']:.0f} s, below {lo:g}: {s['time_below_min_s']:.0f} s)",
               'time in state         ' + ', '.join(f'{k} {v:.1f} s' for k, v in s['time_in_state_s'].items() if v > 0),
-              f"thermal hops          {s.get('thermal_hops', 0)}, heat shed per flight "
-              + (', '.join(f'{q:.0f}' for q in s.get('heat_shed_per_flight_j', [])) or '-') + ' J',
+              f"thermal hops          {s.get('thermal_hops', 0)}, net heat shed per flight (Q_R t - C dT; "
+              f"< 0: absorbed) " + (', '.join(f'{q:.0f}' for q in s.get('heat_shed_per_flight_j', [])) or '-') + ' J',
               'events                ' + ', '.join(f'{k} {v}' for k, v in s['events_by_severity'].items())]
     p = s.get('passive')
     if p:
         lines.append(f"passive rover         {p['temperature_min_c']:.2f} .. {p['temperature_max_c']:.2f} degC "
-                     f"(above 60: {p['time_above_max_s']:.0f} s, below -30: {p['time_below_min_s']:.0f} s), "
+                     f"(above {hi:g}: {p['time_above_max_s']:.0f} s, below {lo:g}: {p['time_below_min_s']:.0f} s), "
                      f"same scenario")
     lat = s['controller_to_motor_latency']
     if lat['samples']:

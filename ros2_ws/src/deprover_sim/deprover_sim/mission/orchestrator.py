@@ -494,7 +494,8 @@ class Mission:
                     code = self._compare_passive(code, summary)
                     (self.out / 'summary.json').write_text(json.dumps(summary, indent=2, default=float))
                 else:
-                    self.say('[mission] the active run failed: no passive comparison')
+                    self.say(f"[mission] the active run {'was interrupted' if code == 130 else 'failed'}: "
+                             'no passive comparison')
             if self.cfg.passive or self.cfg.compare_passive:
                 self.say(f"[mission] summary of the {'passive' if self.cfg.passive else 'active'} rover:")
             self.say(format_summary(summary))
@@ -680,8 +681,10 @@ class Mission:
             self._check_faults(link)
             for k in range(done, link.hops_done()):
                 res = link.hop_result(k)
-                self.say(f'[mission] hop {k + 1} done: success {res.success}, flight {res.flight_time_s:.2f} s, '
-                         f'{res.reason}')
+                # (the controller's figures: lift-off to touchdown as its ticks saw them; the
+                # summary's are the truth's, to the truth sample)
+                self.say(f'[mission] hop {k + 1} done: success {res.success}, flight {res.flight_time_s:.2f} s '
+                         f'(onboard estimate), {res.reason}')
                 if not res.success:
                     failures.append(f'hop {k + 1}: {res.reason}')
                 done, t_last = k + 1, time.monotonic()
