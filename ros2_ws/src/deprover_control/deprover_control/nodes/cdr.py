@@ -24,7 +24,7 @@ PRIMITIVES = {
     'uint16': ('H', 2), 'int16': ('h', 2), 'uint32': ('I', 4), 'int32': ('i', 4),
     'uint64': ('Q', 8), 'int64': ('q', 8), 'float': ('f', 4), 'double': ('d', 8),
 }
-# array.array / numpy element codes whose raw bytes are the CDR elements (little-endian host)
+# a little-endian host: an array.array's raw bytes are its CDR elements
 _LITTLE = struct.pack('=H', 1) == struct.pack('<H', 1)
 
 
@@ -205,8 +205,7 @@ def _emit_sequence(g: _Gen, t, expr: str, depth: int) -> None:
     # strings or messages: one at a time, each from an unknown offset
     inner = _Gen()
     inner.known, inner.off = 1, 0
-    inner.consts = g.consts
-    inner.n = g.n + 1000 * (depth + 1)
+    inner.consts, inner.n = g.consts, g.n          # (one namespace: constant names go on counting)
     item = f'_i{depth}'
     _emit_field(inner, vt, item, depth + 1)
     inner.flush()

@@ -59,7 +59,8 @@ class IntraSubscription:
 
 
 class IntraPublisher:
-    """A DDS publisher whose messages the composed subscriptions also receive in process."""
+    """A DDS publisher whose messages the composed subscriptions receive in process, and DDS
+    readers (a live view, a tool) while one is matched."""
 
     def __init__(self, bus: 'IntraProcess', dds_publisher) -> None:
         self._bus, self._dds = bus, dds_publisher
