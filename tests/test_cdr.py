@@ -54,7 +54,7 @@ def _class_of(t):
 
 
 def _message(cls, rng: random.Random, sizes: list[int]):
-    msg = cls()
+    msg = cls(check_fields=True)       # every value set is checked: the encoder's precondition
     for name, t in zip(cls.get_fields_and_field_types(), cls.SLOT_TYPES):
         setattr(msg, name, _value(t, rng, sizes))
     return msg
@@ -157,3 +157,15 @@ def test_a_message_copy_is_equal_and_shares_nothing_mutable(ros_type):
         assert copy == msg and type(copy) is type(msg)
         shared = {id(obj) for _, obj in _mutables(msg)} & {id(obj) for _, obj in _mutables(copy)}
         assert not shared, [p for p, obj in _mutables(copy) if id(obj) in shared]
+
+
+def test_a_copy_takes_what_an_unchecked_setter_stored():
+    """Without ROS_PYTHON_CHECK_FIELDS a setter stores a tuple as given: the copy is still a list."""
+    from deprover_control.nodes.message_copy import message_copy
+    from deprover_msgs.msg import AttitudeEstimate, ContactSwitches
+    switches = ContactSwitches()
+    switches.closed = (True,) * 8
+    estimate = AttitudeEstimate()
+    estimate.covariance = (1.0, 2.0, 3.0, 4.0)
+    assert message_copy(switches).closed == [True] * 8
+    assert list(message_copy(estimate).covariance) == [1.0, 2.0, 3.0, 4.0]

@@ -135,21 +135,26 @@ def test_a_raw_composed_reader_gets_the_cdr_bytes_and_dds_is_written_only_to_a_r
     assert deserialize_message(outside[0], JointState) == msg
 
 
-def test_a_latched_tick_topic_reaches_a_late_dds_reader_from_the_next_tick(ros):
-    """Composed, a latched tick topic is not written while no DDS reader is there (its history
-    is not kept for one): a reader that joins gets the samples published after it matched."""
+def test_a_latched_tick_topic_is_always_written_so_a_late_reader_gets_the_latest(ros):
+    """Transient local: a reader that joins gets the writer's history first, so it is written
+    with no reader too; one that joins after another has left gets the latest, not a stale one."""
     from deprover_control.nodes.common import STATE_QOS, publisher_qos
     bus = IntraProcess()
     estimator = ros.add_node(DeproverNode('estimator', intra=bus, context=ros.context))
     pub = estimator.create_publisher(AttitudeEstimate, '/attitude', publisher_qos(STATE_QOS))
-    pub.publish(AttitudeEstimate(attitude_rad=1.25))
-    assert pub.dds_writes == 0
-    late = []
-    ros.node('late').create_subscription(AttitudeEstimate, '/attitude', late.append, STATE_QOS)
+    first, late = [], []
+    viewer = ros.node('viewer')
+    sub = viewer.create_subscription(AttitudeEstimate, '/attitude', first.append, STATE_QOS)
     ros.wait_for_matching(pub._dds, 1)
-    pub.publish(AttitudeEstimate(attitude_rad=1.5))
-    ros.spin_until(lambda: late, what='the late reader')
-    assert [m.attitude_rad for m in late] == [1.5] and pub.dds_writes == 1
+    pub.publish(AttitudeEstimate(attitude_rad=1.0))
+    ros.spin_until(lambda: first, what='the first reader')
+    viewer.destroy_subscription(sub)
+    ros.spin_until(lambda: pub._dds.get_subscription_count() == 0, what='the first reader gone')
+    pub.publish(AttitudeEstimate(attitude_rad=1.25))
+    assert pub.dds_writes == 2
+    ros.node('late').create_subscription(AttitudeEstimate, '/attitude', late.append, STATE_QOS)
+    ros.spin_until(lambda: late, what='the late reader of the latched sample')
+    assert late[0].attitude_rad == 1.25
 
 
 def test_a_plain_node_and_a_non_tick_topic_use_dds(ros):

@@ -46,7 +46,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-
 from deprover_control.enums import EventCode, Phase, Severity
 from deprover_control.events import CoreEvent
 from deprover_control.landing import predict_touchdown_s, reach_m

@@ -9,7 +9,9 @@ sequences as a uint32 count, then the elements). It costs 1-4 us a message where
 `rclpy.serialization.serialize_message` (message conversion plus the middleware's serialiser)
 costs 4-15 us: in the composed process, a raw in-process reader of a tick topic (the bag
 recorder's) gets its messages encoded with it (`nodes.intra`). tests/test_cdr.py holds it to
-`serialize_message` for every recorded type.
+the bytes a DDS reader takes (padding zeroed) for every recorded type. The messages must be
+well typed (what the generated setters check with ROS_PYTHON_CHECK_FIELDS=1: a bool field a bool,
+a float64 a float, numbers in range); the middleware converts an ill-typed value its own way.
 """
 from __future__ import annotations
 
@@ -106,9 +108,11 @@ def nested_class(t) -> type:
     module = importlib.import_module('.'.join(t.namespaces))
     if hasattr(module, t.name):
         return getattr(module, t.name)
-    base, part = t.name.split('_', 1)
-    parent = getattr(module, base)
-    return getattr(parent, part, None) or getattr(parent.Impl, part)
+    base, _, part = t.name.partition('_')
+    found = getattr(getattr(module, base, None), part, None) if part else None
+    if found is None:
+        raise UnsupportedType(f'{".".join(t.namespaces)}.{t.name}: no such class')
+    return found
 
 
 def _emit_message(g: _Gen, msg_class, expr: str, depth: int = 0) -> None:

@@ -8,9 +8,9 @@ made on that topic, which are not DDS readers: no DDS write, no take, no CDR dec
 message built per reader. A raw subscription (the recorder's) gets the message's CDR bytes, encoded
 once in process (`nodes.cdr`: the bytes the middleware would have sent, padding zeroed). The
 message still goes out on DDS, unchanged, whenever a DDS reader is matched (a live view, any
-external tool); with no DDS reader there is nobody to write to, and the write is skipped. So a
-DDS reader that joins a latched tick topic (/attitude, the truth) late gets the samples of
-the ticks after it matched, not the writer's history (every sample is in the bag).
+external tool), and always on a latched topic (/attitude, the truth: transient local, so the
+writer's history, which a late reader gets first, is never stale); with no DDS reader of a
+volatile one there is nobody to write to, and the write is skipped.
 
 Delivery is in publication order (one FIFO queue). The first publish delivers at once, its
 readers' callbacks running inside the publisher's; a message published during a delivery waits
@@ -33,6 +33,7 @@ from collections.abc import Callable
 from typing import Any
 
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy
 
 from deprover_control.nodes.cdr import encoder
 from deprover_control.nodes.message_copy import message_copy
@@ -60,16 +61,19 @@ class IntraSubscription:
 
 class IntraPublisher:
     """A DDS publisher whose messages the composed subscriptions receive in process, and DDS
-    readers (a live view, a tool) while one is matched."""
+    readers (a live view, a tool) while one is matched (latched topics: always written)."""
 
     def __init__(self, bus: 'IntraProcess', dds_publisher) -> None:
         self._bus, self._dds = bus, dds_publisher
         self.topic_name = dds_publisher.topic_name
         self._readers = bus.readers(self.topic_name)      # the list itself: later subscriptions join it
+        # a latched topic is always written: a reader that joins gets the writer's history first,
+        # which must hold the latest samples (after a reader has left too)
+        self._latched = dds_publisher.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
         self.dds_writes = 0                               # messages written to DDS (tests, benchmarks)
 
     def publish(self, msg) -> None:
-        if self._dds.get_subscription_count():            # (no DDS reader: nobody to write to)
+        if self._latched or self._dds.get_subscription_count():   # (volatile, no reader: nobody to write to)
             self._dds.publish(msg)
             self.dds_writes += 1
         if self._readers:

@@ -13,6 +13,12 @@ from collections.abc import Callable
 from functools import lru_cache
 
 
+def _numpy_copy(value):
+    """A numeric fixed array's copy (a numpy array, or what an unchecked setter stored)."""
+    import numpy
+    return value.copy() if isinstance(value, numpy.ndarray) else numpy.array(value)
+
+
 def _kind(t) -> str:
     from rosidl_parser import definition as d
     if isinstance(t, (d.BasicType, d.AbstractGenericString)):
@@ -23,8 +29,9 @@ def _kind(t) -> str:
         inner = t.value_type
         if isinstance(inner, d.NamespacedType):
             return 'messages'
-        # numpy arrays and lists copy with .copy(); array.array (number sequences) by slicing
-        return 'array' if isinstance(t, d.Array) else 'sequence'
+        numeric = isinstance(inner, d.BasicType) and inner.typename not in ('boolean', 'octet', 'char')
+        # rclpy's numbers: numpy arrays (fixed) and array.array (sequences); the rest lists
+        return ('array' if isinstance(t, d.Array) else 'sequence') if numeric else 'list'
     raise TypeError(f'{t!r}: not a message field type')
 
 
@@ -46,9 +53,12 @@ def copier(msg_class) -> Callable[[object], object]:
             consts[f'_c{k}'] = copier(nested_class(t.value_type))
             lines.append(f'n.{slot} = [_c{k}(x) for x in m.{slot}]')
         elif kind == 'array':
-            lines.append(f'n.{slot} = m.{slot}.copy()')
-        else:
+            lines.append(f'n.{slot} = _array(m.{slot})')
+            consts['_array'] = _numpy_copy
+        elif kind == 'sequence':
             lines.append(f'n.{slot} = m.{slot}[:]')
+        else:
+            lines.append(f'n.{slot} = list(m.{slot})')
     lines.append('return n')
     source = 'def copy(m):\n' + '\n'.join('    ' + line for line in lines) + '\n'
     exec(compile(source, f'<message copier {msg_class.__name__}>', 'exec'), consts)   # noqa: S102 (generated above)

@@ -80,7 +80,9 @@ def tick_profile(sim_s: float = DEFAULT_SIM_S, intra: bool = True) -> dict:
     rclpy.init(args=[], context=context, domain_id=lease.domain_id)
     executor = EventsExecutor(context=context)
     nodes, bus = [], composed_bus() if intra else None
-    for name in ('bag_recorder', *GRAPH_NODES):         # a benchmark prints figures, not the nodes' news
+    quiet = ('bag_recorder', *GRAPH_NODES)              # a benchmark prints figures, not the nodes' news
+    levels = {name: rclpy.logging.get_logger_effective_level(name) for name in quiet}
+    for name in quiet:
         rclpy.logging.set_logger_level(name, rclpy.logging.LoggingSeverity.WARN)
     try:
         nodes = [make_node(context, 'bag_recorder', intra=bus, bag_path=f'{tmp}/bag', use_sim_time=True),
@@ -118,3 +120,5 @@ def tick_profile(sim_s: float = DEFAULT_SIM_S, intra: bool = True) -> dict:
         context.try_shutdown()
         lease.release()
         shutil.rmtree(tmp, ignore_errors=True)
+        for name, level in levels.items():
+            rclpy.logging.set_logger_level(name, level)

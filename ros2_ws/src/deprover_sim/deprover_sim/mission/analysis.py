@@ -315,7 +315,8 @@ def analyze(path: Path) -> dict:
     return {
         'sim_time_s': (t[-1] - t[0]) / NS_PER_S,
         # the controller's own (thermal) hops are not commanded; a goal accepted but never started
-        # (the mission ended first) is; a traverse goal commands each of its hops
+        # (the mission ended first) is; a traverse goal commands each of its hops (so with a
+        # traverse and a goal never started as well, a lower bound: the events name no goal)
         'hops_commanded': max(sum(1 for h in hops if not h.get('thermal')), accepted),
         'hop_goals_accepted': accepted,
         'hops_completed': len(done),

@@ -21,7 +21,8 @@ from deprover_control.nodes.thermal_controller import ThermalControllerNode
 from deprover_sim.nodes.bag_recorder import TRUTH_TOPIC, BagRecorderNode
 from deprover_sim.nodes.plant import PlantNode
 
-# delivered in process: the tick topics, and the truth (its one reader the recorder)
+# delivered in process: the tick topics, and the truth (no onboard reader: for the recorder; a
+# live view reads it over DDS)
 COMPOSED_TOPICS = INTRA_TOPICS | {TRUTH_TOPIC}
 
 

@@ -259,7 +259,10 @@ class BagWriter:
         written = 0
         try:
             while written < len(self._pending):
-                written += self._write_batch(written)
+                count, full = self._write_batch(written)
+                written += count                  # (in the chunk: never written twice)
+                if full:
+                    storage.close_chunk()
         finally:
             del self._pending[:written]          # (empty unless the loop raised)
             self._recount_pending()
@@ -275,10 +278,10 @@ class BagWriter:
         self._pending_span = [min((t for _, t, _ in self._pending), default=2**63 - 1),   # [ns]
                               max((t for _, t, _ in self._pending), default=0)]
 
-    def _write_batch(self, start: int) -> int:
+    def _write_batch(self, start: int) -> tuple[int, bool]:
         """Message records of the queue from `start` into the open chunk in one write, up to the
-        one that takes the chunk past rosbags' limit (the chunk is then closed), with rosbags'
-        index entries and statistics; how many were written."""
+        one that takes the chunk past rosbags' limit, with rosbags' index entries and
+        statistics: how many were written, and whether the chunk is full (to be closed)."""
         storage = self._storage()
         chunk, pending, pack = storage.chunk, self._pending, _MESSAGE_HEAD.pack
         pos = chunk.bio.tell()
@@ -306,9 +309,7 @@ class BagWriter:
             stats[cid] += 1
             counts[cid] += 1
             self.counts[topic_of[cid]].count += 1
-        if pos > _ROSBAGS_CHUNK_LIMIT:
-            storage.close_chunk()
-        return end - start
+        return end - start, pos > _ROSBAGS_CHUNK_LIMIT
 
     def flush(self) -> None:
         """Write the queued messages, close the open chunk (if it holds a message) and push the
