@@ -237,8 +237,8 @@ def test_ctrl_c_stops_every_process_and_closes_the_bag(tmp_path):
     ({'mission': {'hops': 1, 'warp_drive': True}}, 'unknown key "warp_drive"'),
     ({'mission': {'hops': -1}}, '"hops" = -1 is outside the allowed range [0, 1000]'),
     ({'mission': {'passive': True, 'compare_passive': True}}, '"passive" and "compare_passive" cannot both be true'),
-    ({'mission': {'hop_torque_nm': 'lots'}}, '"hop_torque_nm" = \'lots\' must be of type float'),
-    ({'flight': {}}, 'expected one top-level key "mission"'),
+    ({'mission': {'hop_torque_nm': 'lots'}}, '"hop_torque_nm" = \'lots\' must be of type float in (0, 0.1] N m'),
+    ({'flight': {}}, 'expected one top-level key "mission" holding a mapping (found: flight)'),
 ])
 def test_bad_mission_yaml_is_a_clear_error(tmp_path, doc, message):
     path = tmp_path / 'absent.yaml' if doc is None else _write(tmp_path, doc)
@@ -246,6 +246,16 @@ def test_bad_mission_yaml_is_a_clear_error(tmp_path, doc, message):
                          capture_output=True, text=True, timeout=60)
     assert run.returncode == 2
     assert message in run.stderr and 'Traceback' not in run.stderr
+
+
+@pytest.mark.parametrize('args, message', [
+    (['--hops', 'abc'], "argument --hops: 'abc' is not an integer in [0, 1000]"),
+    (['--seed', '1.5'], "argument --seed: '1.5' is not an integer in [-1, 2^31)"),
+])
+def test_a_flag_that_is_not_a_number_names_its_range(tmp_path, args, message):
+    run = subprocess.run([CLI, 'mission', *args, '--out', str(tmp_path / 'o')], capture_output=True, text=True,
+                         timeout=60)
+    assert run.returncode == 2 and message in run.stderr and len(run.stderr.splitlines()) == 1, run.stderr
 
 
 def test_analyze_reads_what_a_cut_bag_holds_and_says_what_was_cut(tmp_path, mission):

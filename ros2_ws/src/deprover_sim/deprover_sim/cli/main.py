@@ -30,21 +30,34 @@ class Parser(argparse.ArgumentParser):
         self.exit(2, f'{self.prog}: error: {message} (see {self.prog} --help)\n')
 
 
+def _integer(key: str | None = None):
+    """argparse type: an integer, or an error that says the allowed range of mission key `key`."""
+    def parse(text: str) -> int:
+        try:
+            return int(text)
+        except ValueError:
+            from deprover_sim.mission.orchestrator import RANGES
+            within = f' in {RANGES[key][1]}' if key in RANGES else ''
+            raise argparse.ArgumentTypeError(f'{text!r} is not an integer{within}') from None
+    parse.__name__ = 'integer'
+    return parse
+
+
 def _register_mission(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser('mission', help='run the full mission (orchestrator, bag, summary)')
     p.add_argument('--config', help='mission YAML (default: share/deprover_sim/config/mission.yaml)')
     p.add_argument('--out', help='output folder (default: out/mission-<date>-<time>)')
-    p.add_argument('--hops', type=int, help='number of Hop goals (overrides the YAML)')
+    p.add_argument('--hops', type=_integer('hops'), help='number of Hop goals (overrides the YAML)')
     p.add_argument('--duration', type=float, help='sim-time limit [s] (overrides the YAML)')
     p.add_argument('--realtime', action='store_true', help='pace the plant to the wall clock')
     p.add_argument('--composed', action='store_true', help='every node in one process on one executor')
     p.add_argument('--target-x', type=float, metavar='M',
                    help='traverse: hop (each when settled) until within 0.1 m of x = M [m]')
-    p.add_argument('--max-hops', type=int, metavar='N', help='traverse: at most this many hops (20)')
-    p.add_argument('--seed', type=int, metavar='S', help="the plant's sensor-noise seed")
+    p.add_argument('--max-hops', type=_integer('max_hops'), metavar='N', help='traverse: at most this many hops (20)')
+    p.add_argument('--seed', type=_integer('seed'), metavar='S', help="the plant's sensor-noise seed")
     p.add_argument('--foxglove', action='store_true',
                    help='serve a live view over the Foxglove WebSocket protocol (node foxglove_bridge)')
-    p.add_argument('--foxglove-port', type=int, metavar='PORT', help="its port (the bridge's default: 8765)")
+    p.add_argument('--foxglove-port', type=_integer(), metavar='PORT', help="its port (the bridge's default: 8765)")
     p.add_argument('--record-scene', action='store_true',
                    help='also record the drawn rover on /scene, for a bag viewer (MarkerArray)')
     p.set_defaults(func=_mission)

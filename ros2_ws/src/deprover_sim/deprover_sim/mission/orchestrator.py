@@ -100,7 +100,9 @@ def load_mission(path: Path | None) -> MissionConfig:
         where = f' at line {mark.line + 1}, column {mark.column + 1}' if mark else ''
         raise UsageError(f'mission file {path} is not valid YAML{where}: {getattr(err, "problem", err)}') from None
     if not isinstance(doc, dict) or set(doc) != {'mission'} or not isinstance(doc['mission'], dict):
-        raise UsageError(f'mission file {path}: expected one top-level key "mission" holding a mapping')
+        found = (f' (found: {", ".join(sorted(map(str, doc)))})' if isinstance(doc, dict) and set(doc) != {'mission'}
+                 else '')
+        raise UsageError(f'mission file {path}: expected one top-level key "mission" holding a mapping{found}')
     m = doc['mission']
     cfg = MissionConfig()
     for key, value in m.items():
@@ -110,7 +112,8 @@ def load_mission(path: Path | None) -> MissionConfig:
         if want is float and isinstance(value, int) and not isinstance(value, bool):
             value = float(value)
         if not isinstance(value, want) or (want is int and isinstance(value, bool)):
-            raise UsageError(f'mission file {path}: "{key}" = {value!r} must be of type {want.__name__}')
+            within = f' in {RANGES[key][1]}' if key in RANGES else ''
+            raise UsageError(f'mission file {path}: "{key}" = {value!r} must be of type {want.__name__}{within}')
         if key == 'target_x_m' and not math.isfinite(value):       # NaN is the internal "no traverse"
             raise UsageError(f'mission file {path}: "target_x_m" = {value!r} is outside the allowed range '
                              f'[-1e4, 1e4] m (leave it out for no traverse)')
@@ -119,19 +122,25 @@ def load_mission(path: Path | None) -> MissionConfig:
     return cfg
 
 
+# the allowed value of each ranged mission key: (test, the range as said)
+RANGES: dict[str, tuple] = {
+    'hops': (lambda v: 0 <= v <= MAX_HOP_GOALS, f'[0, {MAX_HOP_GOALS}] (0: none commanded)'),
+    'hop_torque_nm': (lambda v: 0 < v <= 0.1, '(0, 0.1] N m'),
+    'duration_s': (lambda v: 0 < v <= 1e6, '(0, 1e6] s'),
+    'target_distance_m': (lambda v: 0 <= v < 1e6, '[0, 1e6) m (0: no target)'),
+    'target_x_m': (lambda v: math.isnan(v) or abs(v) <= 1e4, '[-1e4, 1e4] m'),
+    'max_hops': (lambda v: 1 <= v <= MAX_HOP_GOALS, f'[1, {MAX_HOP_GOALS}]'),
+    'seed': (lambda v: -1 <= v < 2 ** 31, '[-1, 2^31) (-1: the plant default)'),
+    'heartbeat_timeout_s': (lambda v: 0 < v <= 600, '(0, 600] s'),
+    'startup_timeout_s': (lambda v: 0 < v <= 600, '(0, 600] s'),
+    'hop_timeout_s': (lambda v: 0 < v <= 1e5, '(0, 1e5] s'),
+}
+
+
 def _validate(cfg: MissionConfig, path) -> None:
-    checks = [('hops', 0 <= cfg.hops <= MAX_HOP_GOALS, f'[0, {MAX_HOP_GOALS}] (0: none commanded)'),
-              ('hop_torque_nm', 0 < cfg.hop_torque_nm <= 0.1, '(0, 0.1] N m'),
-              ('duration_s', 0 < cfg.duration_s <= 1e6, '(0, 1e6] s'),
-              ('target_distance_m', 0 <= cfg.target_distance_m < 1e6, '[0, 1e6) m (0: no target)'),
-              ('target_x_m', math.isnan(cfg.target_x_m) or abs(cfg.target_x_m) <= 1e4, '[-1e4, 1e4] m'),
-              ('max_hops', 1 <= cfg.max_hops <= MAX_HOP_GOALS, f'[1, {MAX_HOP_GOALS}]'),
-              ('seed', -1 <= cfg.seed < 2 ** 31, '[-1, 2^31) (-1: the plant default)'),
-              ('heartbeat_timeout_s', 0 < cfg.heartbeat_timeout_s <= 600, '(0, 600] s'),
-              ('startup_timeout_s', 0 < cfg.startup_timeout_s <= 600, '(0, 600] s'),
-              ('hop_timeout_s', 0 < cfg.hop_timeout_s <= 1e5, '(0, 1e5] s')]
-    for key, ok, rng in checks:
+    for key, (test, rng) in RANGES.items():
         value = getattr(cfg, key)
+        ok = test(value)
         unset = key == 'target_x_m' and math.isnan(value)          # NaN: not a traverse
         if not ok or (isinstance(value, float) and not math.isfinite(value) and not unset):
             raise UsageError(f'mission file {path}: "{key}" = {value!r} is outside the allowed range {rng}')
