@@ -209,6 +209,7 @@ def test_a_node_killed_mid_mission_leaves_a_valid_bag_and_names_the_node(tmp_pat
     proc, rest, out = _kill_mid_mission(tmp_path, 'deprover_control/motor_driver', 2.0)
     assert proc.returncode == 1
     assert 'node motor_driver died' in rest
+    assert json.loads((out / 'summary.json').read_text())['bag_salvaged_messages'] is None, 'the recorder closed it'
     run = subprocess.run([CLI, 'analyze', str(out / 'bag'), '--json'], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr
     assert json.loads(run.stdout)['message_counts']['/imu'] > 50
@@ -401,6 +402,7 @@ def test_a_sigkilled_recorder_fails_the_mission_by_name_and_its_bag_is_recovered
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['exit_code'] == 1 and summary['failed_node'] == 'bag_recorder'
     assert (out / 'bag' / 'metadata.yaml').exists() and (out / 'bag.unclosed').exists(), 'salvaged'
+    assert summary['bag_salvaged_messages'] > 50 and 'bag salvaged' in rest, 'the summary says it was salvaged'
     run = subprocess.run([CLI, 'analyze', str(out / 'bag'), '--json'], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0 and json.loads(run.stdout)['message_counts']['/imu'] > 50, run.stderr
     assert not _node_pids()

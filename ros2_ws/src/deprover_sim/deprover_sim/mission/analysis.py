@@ -429,6 +429,9 @@ def format_summary(s: dict) -> str:
     """The human-readable mission summary."""
     thermal = s.get('thermal_hops', 0)
     lines = [f"bag damaged           {s['bag_damage']}; figures from what was read"] if s.get('bag_damage') else []
+    if s.get('bag_salvaged_messages') is not None:
+        lines.append(f"bag salvaged          {s['bag_salvaged_messages']} messages of the unclosed bag's flushed chunks "
+                     f"(the recorder died); figures from them")
     thermal_done = sum(1 for h in s['hops'] if h.get('thermal') and h.get('flight_time_s') is not None)
     finished = s.get('hop_goals_finished')          # (the orchestrator's: goals the controller ended)
     unsettled = (f" (landed; {finished} of {s['hops_commanded']} settled, the controller's end of a hop, "

@@ -308,6 +308,7 @@ class Mission:
         self.logs: dict[str, object] = {}
         self.interrupted = False
         self.failed_node: str | None = None
+        self.salvaged: int | None = None          # messages salvaged from an unclosed bag (None: it was closed)
         self.domain_id: int | None = None            # the leased ROS domain (printed, in the summary)
         self.ticking_since = math.nan      # wall clock at /mission/start
         self.tick_wall_s: float | None = None   # wall time from the first tick to the sim-time limit
@@ -466,6 +467,7 @@ class Mission:
                 return code or 1, None
             summary.update({'mission': self.cfg.name, 'exit_code': code, 'end_reason': why,
                             'failed_node': self.failed_node, 'wall_time_s': wall,
+                            'bag_salvaged_messages': self.salvaged,
                             'real_time_factor': summary.get('sim_time_s', sim_s) / wall if wall > 0 else None,
                             'bag': str(self.bag), 'ros_domain_id': self.domain_id, 'live_sim_time_s': sim_s,
                             'tick_wall_s': self.tick_wall_s, 'tick_wall_source': self.tick_wall_source,
@@ -587,6 +589,7 @@ class Mission:
         from deprover_sim.recording.salvage import salvage
         try:
             _, n = salvage(self.bag)
+            self.salvaged = n
             self.say(f'[mission] the bag was not closed (recorder died): salvaged {n} messages of its flushed '
                      f'chunks into {self.bag} (the original kept as {self.bag.name}.unclosed)')
         except (BagError, OSError) as err:
