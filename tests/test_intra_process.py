@@ -199,3 +199,17 @@ def test_outgoing_messages_are_new_when_composed_and_refilled_otherwise(ros):
     assert fresh is not kept and fresh == kept and fresh.header is not kept.header
     fresh.covariance[0] = 2.0
     assert kept.covariance[0] == 0.0
+
+
+def test_the_heartbeat_counts_each_outputs_matched_readers_in_process_too(ros):
+    from deprover_control.nodes.common import Health
+    bus = IntraProcess()
+    estimator = ros.add_node(DeproverNode('estimator', intra=bus, context=ros.context))
+    controller = ros.add_node(DeproverNode('controller', intra=bus, context=ros.context))
+    health = Health(estimator)
+    pub = estimator.create_publisher(AttitudeEstimate, '/attitude', COMMAND_QOS)
+    controller.create_subscription(AttitudeEstimate, '/attitude', print, COMMAND_QOS)
+    assert dict(health.matched_readers())['/attitude'] == 1          # the in-process reader
+    ros.node('viewer').create_subscription(AttitudeEstimate, '/attitude', print, COMMAND_QOS)
+    ros.wait_for_matching(pub._dds, 1)
+    assert dict(health.matched_readers())['/attitude'] == 2          # and a DDS one

@@ -98,3 +98,23 @@ def test_a_gate_without_peers_waits_only_for_the_delay():
     gate = StartGate({}, 0, SECOND_NS)                 # the plant's wait_for_peers: false
     assert gate.missing({}, 0, SECOND_NS - 1) == ['start delay: 1.00 of 1.00 s']
     assert gate.missing({}, 0, SECOND_NS) == []
+
+
+def _unreached(values: dict) -> list[str]:
+    from types import SimpleNamespace
+
+    from deprover_sim.mission.live import LiveLink
+    return LiveLink._unreached(SimpleNamespace(values=values), 'attitude_estimator')
+
+
+def test_the_orchestrator_waits_until_each_output_reaches_its_readers():
+    """Matching is not symmetric: the controller's reader of /attitude can see the estimator's
+    writer before that writer sees it (the first estimates would be lost: in real time the
+    controller then found its attitude stale). The estimator's heartbeat says how many readers
+    its /attitude writer has matched: the controller's and the recorder's are needed."""
+    assert _unreached({'attitude_estimator': {'matched_readers': '/attitude=1,/diagnostics=2,/events=2'}}) == [
+        'attitude_estimator: /attitude reaches 1 of its 2 readers']
+    assert _unreached({'attitude_estimator': {'matched_readers': '/attitude=2,/diagnostics=0'}}) == []
+    assert _unreached({'attitude_estimator': {'matched_readers': '/events=1'}}) == [
+        'attitude_estimator: /attitude reaches 0 of its 2 readers']
+    assert _unreached({'attitude_estimator': {}}) == []       # (no heartbeat values yet: the beat check waits)

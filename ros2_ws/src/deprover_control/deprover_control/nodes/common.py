@@ -162,6 +162,14 @@ class Health:
         else:
             self.node.get_logger().info(ev.text)
 
+    def matched_readers(self) -> list[tuple[str, int]]:
+        """(topic, readers matched) of each of the node's outputs, its own /rosout and
+        /parameter_events aside."""
+        intra = getattr(self.node, 'intra', None)
+        return sorted((pub.topic_name, pub.get_subscription_count() + (intra.count(pub.topic_name) if intra else 0))
+                      for pub in self.node.publishers
+                      if pub.topic_name not in ('/rosout', '/parameter_events'))
+
     def beat(self) -> None:
         self.counter += 1
         status = DiagnosticStatus(level=self.level, name=self.node.get_name(), message=self.message,
@@ -172,6 +180,9 @@ class Health:
         # the reader matched its writer is lost, a volatile tick input with it)
         values['unmatched_inputs'] = ','.join(sorted({sub.topic_name for sub in self.node.subscriptions
                                                       if sub.get_publisher_count() == 0}))
+        # ... and, per output, the readers its writer has matched (composed: with the in-process
+        # ones): matching is not symmetric, a reader can see a writer that does not see it yet
+        values['matched_readers'] = ','.join(f'{topic}={count}' for topic, count in self.matched_readers())
         status.values = [KeyValue(key='heartbeat', value=str(self.counter))] + [
             KeyValue(key=k, value=v) for k, v in values.items()]
         arr = DiagnosticArray(status=[status])

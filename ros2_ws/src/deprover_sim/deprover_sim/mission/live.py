@@ -97,6 +97,22 @@ class LiveLink:
             unmatched = self.values.get(name, {}).get('unmatched_inputs', '')
             if unmatched:
                 out.append(f'{name}: no publisher matched yet on {unmatched}')
+            out.extend(self._unreached(name))
+        return out
+
+    def _unreached(self, name: str) -> list[str]:
+        """The node's tick outputs whose writer has not matched every onboard reader and the
+        recorder's yet (its heartbeat's matched_readers; a first message would miss them)."""
+        reported = self.values.get(name, {}).get('matched_readers')
+        if reported is None:
+            return []
+        counts = dict(item.rsplit('=', 1) for item in reported.split(',') if '=' in item)
+        out = []
+        for topic in icd.published_by(name):
+            need = len(topic.subscribers) + RECORDER
+            got = int(counts.get(topic.name, 0))
+            if topic.subscribers and got < need:
+                out.append(f'{name}: {topic.name} reaches {got} of its {need} readers')
         return out
 
     def stale_heartbeats(self, timeout_s: float, names) -> list[str]:
