@@ -11,7 +11,6 @@ from rclpy.action import ActionClient
 from rclpy.context import Context
 from rclpy.node import Node
 
-from deprover_control.nodes.intra import INTRA_TOPICS
 from deprover_sim import icd
 from deprover_control.enums import ControllerStateId, EventCode, Opcode
 from deprover_control.nodes.common import COMMAND_QOS, EVENT_QOS, HOP_RESULT_QOS, STATE_QOS, to_ns
@@ -80,17 +79,13 @@ class LiveLink:
             self.executor.spin_once(timeout_sec=max(0.0, min(0.02, end - time.monotonic())))
 
     # ------------------------------------------------------------ liveness
-    def missing(self, names, composed: bool = False) -> list[str]:
-        """What the graph still lacks before the mission may start (empty: all there). Composed,
-        every reader of /imu, the recorder's too, hears it in process (`nodes.intra`): none is on DDS."""
+    def missing(self, names) -> list[str]:
+        """What the graph still lacks before the mission may start (empty: all there): every
+        node's heartbeat, the action server, the controller's state, and both sides of every tick
+        topic matched, as the nodes' heartbeats report them (in-process readers counted)."""
         out = [n for n in names if n not in self.beats]
         if not self.hop.server_is_ready():
             out.append('thermal_controller (/hop action server)')
-        in_process = composed and '/imu' in INTRA_TOPICS
-        imu_subs = 0 if in_process else icd.subscriber_count('/imu') + RECORDER
-        from deprover_sim.nodes.plant import system_subscriber_count
-        if self.node.count_publishers('/motor/pwm') < 1 or system_subscriber_count(self.node, '/imu') < imu_subs:
-            out.append('topic matching (/motor/pwm, /imu)')
         if self._state is None:
             out.append('thermal_controller (/controller/state)')
         for name in names:

@@ -636,7 +636,7 @@ class Mission:
         while True:
             link.spin(0.05)
             self._check_nodes(link, startup=True)
-            missing = link.missing(self.cfg.node_names, composed=self.cfg.composed)
+            missing = link.missing(self.cfg.node_names)
             if not missing:
                 self.say(f'[mission] all {len(self.cfg.node_names)} nodes alive: heartbeats, action server, '
                          f'matched topics')
